@@ -1,0 +1,35 @@
+"""cadqn-sb3: CA-DQN for decentralised swarm search and neutralisation, on Stable-Baselines3.
+
+Importing the package registers ``CADQN-Conflict-v0`` and ``CADQN-ConflictFree-v0`` with
+Gymnasium. The swarm runtime (:mod:`cadqn_sb3.runtime`) needs numpy only, so
+registration is skipped where Gymnasium is not installed (e.g. on a robot computer).
+"""
+
+__version__ = "0.1.0"
+
+CONFLICT_ENV_ID = "CADQN-Conflict-v0"
+CONFLICT_FREE_ENV_ID = "CADQN-ConflictFree-v0"
+CONFLICT_MAX_STEPS = 20
+CONFLICT_FREE_MAX_STEPS = 40
+
+
+def _register() -> None:
+    try:
+        import gymnasium
+    except ImportError:  # numpy-only deployment
+        return
+    if CONFLICT_ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=CONFLICT_ENV_ID,
+            entry_point="cadqn_sb3.envs.conflict_env:ConflictEnv",
+            max_episode_steps=CONFLICT_MAX_STEPS,
+        )
+    if CONFLICT_FREE_ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=CONFLICT_FREE_ENV_ID,
+            entry_point="cadqn_sb3.envs.conflict_free_env:ConflictFreeEnv",
+            max_episode_steps=CONFLICT_FREE_MAX_STEPS,
+        )
+
+
+_register()

@@ -1,0 +1,33 @@
+"""The one definition of the CA-DQN decision vocabulary, shared by the training games
+and the swarm runtime: actions, the 12- and 2-number states, masks and collision rules.
+
+numpy only; a robot must see in deployment exactly what it saw in training.
+"""
+
+from cadqn_sb3.core.actions import ACTION_NAMES, MOVES, N_ACTIONS, Action
+from cadqn_sb3.core.collisions import collision_pairs, has_collision
+from cadqn_sb3.core.encoding import (
+    CLOCKWISE,
+    CONFLICT_STATE_SIZE,
+    FREE_STATE_SIZE,
+    conflict_free_state,
+    conflict_state,
+    sign,
+)
+from cadqn_sb3.core.masks import move_mask
+
+__all__ = [
+    "ACTION_NAMES",
+    "CLOCKWISE",
+    "CONFLICT_STATE_SIZE",
+    "FREE_STATE_SIZE",
+    "MOVES",
+    "N_ACTIONS",
+    "Action",
+    "collision_pairs",
+    "conflict_free_state",
+    "conflict_state",
+    "has_collision",
+    "move_mask",
+    "sign",
+]

@@ -1,0 +1,176 @@
+"""``CADQN-ConflictFree-v0``: one robot, a target and masked nodes on the context grid."""
+
+from collections import deque
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from cadqn_sb3.core import FREE_STATE_SIZE, MOVES, N_ACTIONS, conflict_free_state, move_mask
+from cadqn_sb3.envs.rendering import BLOCKED, ROBOT_COLOURS, GridCanvas, ansi_grid
+
+STEP_REWARD = -0.1
+TARGET_REWARD = 1.0
+
+
+def shortest_path_length(
+    start: tuple[int, int], target: tuple[int, int], width: int, height: int, blocked: frozenset = frozenset()
+) -> int | None:
+    """Fewest moves from ``start`` to ``target`` on the grid avoiding ``blocked`` (BFS), or None."""
+    dist = {tuple(start): 0}
+    queue = deque([tuple(start)])
+    while queue:
+        node = queue.popleft()
+        if node == tuple(target):
+            return dist[node]
+        mask = move_mask(node, width, height, blocked)
+        for a in np.flatnonzero(mask[:-1]):
+            nxt = (node[0] + int(MOVES[a, 0]), node[1] + int(MOVES[a, 1]))
+            if nxt not in dist:
+                dist[nxt] = dist[node] + 1
+                queue.append(nxt)
+    return None
+
+
+def check_grid_size(grid_size: int | tuple[int, int]) -> tuple[int, int]:
+    """``(width, height)`` from an int or a pair; ``ValueError`` unless both are >= 2."""
+    w, h = (grid_size, grid_size) if np.isscalar(grid_size) else tuple(grid_size)
+    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h)) or w < 2 or h < 2:
+        raise ValueError(f"grid_size must be an integer >= 2 or a pair of them (width, height), got {grid_size!r}")
+    return int(w), int(h)
+
+
+class ConflictFreeEnv(gym.Env):
+    """
+    ## Description
+
+    The CA-DQN conflict-free scenario (paper Sec. II-D): one robot on the context grid
+    (default 5x5) walks to its target node, avoiding masked nodes (other robots' nodes
+    and targets it must not step on, as the Scenario-Identifier masks them).
+
+    ## Action Space
+
+    ``Discrete(5)``: 0 LEFT, 1 UP, 2 RIGHT, 3 DOWN, 4 STAY. Moves off the grid or into a
+    masked node are unavailable (``action_masks()``); if played they are a no-op STAY.
+
+    ## Observation Space
+
+    ``Dict(state=Box(-1, 1, (2,), float32), action_mask=MultiBinary(5))`` with
+    ``state = [sign(xT-x), sign(yT-y)]``, the paper's 2 numbers.
+
+    ## Starting State
+
+    Start, target and ``n_masked`` masked nodes drawn uniformly among distinct nodes,
+    redrawn until the target is reachable.
+
+    ## Reward
+
+    -0.1 a step; +1 on the step that reaches the target.
+
+    ## Episode End
+
+    Terminates on reaching the target; truncated at 40 steps by the registration.
+
+    ## Arguments
+
+    ``grid_size`` (int or (width, height), each >= 2; default 5), ``n_masked`` (default
+    0, at most width*height - 2), ``render_mode`` (``"ansi"``, ``"rgb_array"``).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+
+    def __init__(self, grid_size: int | tuple[int, int] = 5, n_masked: int = 0, render_mode: str | None = None):
+        self.width, self.height = check_grid_size(grid_size)
+        free = self.width * self.height - 2
+        if isinstance(n_masked, bool) or not isinstance(n_masked, (int, np.integer)) or not 0 <= n_masked <= free:
+            raise ValueError(f"n_masked must be an integer in 0..{free} for a {self.width}x{self.height} grid, got {n_masked!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.n_masked = int(n_masked)
+        self.render_mode = render_mode
+        self.observation_space = spaces.Dict(
+            {
+                "state": spaces.Box(-1.0, 1.0, (FREE_STATE_SIZE,), np.float32),
+                "action_mask": spaces.MultiBinary(N_ACTIONS),
+            }
+        )
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        self.position = (0, 0)
+        self.target = (1, 1)
+        self.blocked: frozenset[tuple[int, int]] = frozenset()
+
+    def action_masks(self) -> np.ndarray:
+        """Boolean ``(5,)`` mask: moves on the grid into unmasked nodes, and STAY."""
+        return move_mask(self.position, self.width, self.height, self.blocked)
+
+    def _get_obs(self) -> dict[str, np.ndarray]:
+        return {
+            "state": conflict_free_state(self.position, self.target),
+            "action_mask": self.action_masks().astype(np.int8),
+        }
+
+    def _get_info(self) -> dict:
+        return {"is_success": self.position == self.target}
+
+    def shortest_path(self) -> int | None:
+        """Shortest path length from the current position to the target."""
+        return shortest_path_length(self.position, self.target, self.width, self.height, self.blocked)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "start" in options:
+            self.position = tuple(int(c) for c in options["start"])
+            self.target = tuple(int(c) for c in options["target"])
+            self.blocked = frozenset(tuple(int(c) for c in b) for b in options.get("blocked", ()))
+            if self.shortest_path() is None or self.position == self.target:
+                raise ValueError(f"options give no solvable instance: {options}")
+        else:
+            cells = [(x, y) for y in range(self.height) for x in range(self.width)]
+            while True:
+                pick = self.np_random.choice(len(cells), size=2 + self.n_masked, replace=False)
+                self.position, self.target = cells[pick[0]], cells[pick[1]]
+                self.blocked = frozenset(cells[k] for k in pick[2:])
+                if self.shortest_path() is not None:
+                    break
+        if self.render_mode is not None:
+            self.render()
+        return self._get_obs(), self._get_info()
+
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be in Discrete(5) (0..4), got {action!r}")
+        if self.action_masks()[int(action)]:
+            self.position = (self.position[0] + int(MOVES[action, 0]), self.position[1] + int(MOVES[action, 1]))
+        reached = self.position == self.target
+        reward = TARGET_REWARD if reached else STEP_REWARD
+        if self.render_mode is not None:
+            self.render()
+        return self._get_obs(), reward, reached, False, self._get_info()
+
+    def render(self):
+        if self.render_mode == "ansi":
+            return self.render_ansi()
+        if self.render_mode == "rgb_array":
+            return self.render_rgb()
+        return None
+
+    def render_ansi(self) -> str:
+        """Text picture: ``R`` robot, ``T`` target, ``##`` masked node."""
+        glyphs = {b: "##" for b in self.blocked}
+        glyphs[self.target] = " T"
+        glyphs[self.position] = " R"
+        return ansi_grid(self.width, self.height, glyphs)
+
+    def render_rgb(self) -> np.ndarray:
+        """RGB picture: masked nodes dark, the target an outline, the robot a square."""
+        canvas = GridCanvas(self.width, self.height)
+        for x, y in self.blocked:
+            canvas.fill(x, y, BLOCKED)
+        canvas.ring(*self.target, ROBOT_COLOURS[0])
+        canvas.fill(*self.position, ROBOT_COLOURS[0], inset=8)
+        return canvas.image

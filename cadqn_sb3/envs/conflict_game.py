@@ -1,0 +1,219 @@
+"""The conflict game as a multi-agent (PettingZoo ``ParallelEnv``) core."""
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, N_ACTIONS, collision_pairs, conflict_state
+from cadqn_sb3.envs.conflict_board import MAX_ROBOTS, MIN_ROBOTS, NEXT_NODE, NODE_MASK
+from cadqn_sb3.envs.conflict_instances import TARGET_COORDS, ConflictInstance, sample_instance
+from cadqn_sb3.envs.rendering import ROBOT_COLOURS, BOARD, GridCanvas, ansi_grid
+
+STEP_REWARD = -0.1
+SUCCESS_REWARD = 1.0 + STEP_REWARD  # +0.9: the best return of a game
+COLLISION_REWARD = -1.0
+DEFAULT_MAX_STEPS = 20
+
+
+def check_n_robots(n_robots: int) -> int:
+    """Return ``n_robots`` as an int, or raise ``ValueError`` naming the valid range."""
+    if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or not MIN_ROBOTS <= n_robots <= MAX_ROBOTS:
+        raise ValueError(f"n_robots must be an integer in {MIN_ROBOTS}..{MAX_ROBOTS}, got {n_robots!r}")
+    return int(n_robots)
+
+
+class ConflictGame(ParallelEnv):
+    """
+    ## Description
+
+    The CA-DQN conflict scenario (paper Sec. II-D): 2 to 4 robots on the paper's 2x2
+    context region must each reach their *goal node*, the board node nearest their target
+    (targets may lie one ring outside the board), moving simultaneously without
+    colliding. The board is a 4-cycle, so robots cannot pass each other; only solvable
+    instances are drawn (see :mod:`cadqn_sb3.envs.conflict_instances`).
+
+    ## Action Space
+
+    ``Discrete(5)`` per agent: 0 LEFT, 1 UP, 2 RIGHT, 3 DOWN, 4 STAY. A move that would
+    leave the board is not available (``infos[agent]["action_mask"]``) and, if played,
+    is a STAY.
+
+    ## Observation Space
+
+    ``Box(-1, 1, (12,), float32)`` per agent: the 4 board nodes read clockwise from the
+    agent's own node, 3 numbers each — own node ``[sign(xT-x), sign(yT-y), 1]``, a node
+    with another robot ``[sign(xTn-xn), sign(yTn-yn), 0]``, an empty node ``[0, 0, 0]``.
+
+    ## Starting State
+
+    A random instance (``reset(options={"instance": ConflictInstance(...)})`` sets one).
+
+    ## Reward
+
+    Shared by all agents: -0.1 a step; +0.9 on the step on which every robot stands on its
+    goal; -1 on a step with a collision (two robots on one node, or two robots swapping
+    nodes; following a robot into the node it leaves is allowed). A collision takes
+    precedence. The best return is 0.9.
+
+    ## Episode End
+
+    Terminates on success or collision; truncates after ``max_steps`` steps.
+
+    ## Arguments
+
+    ``n_robots`` (2-4), ``max_steps`` (default 20), ``render_mode`` (``"ansi"``, ``"rgb_array"``).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"name": "cadqn_conflict_v0", "render_modes": ["ansi", "rgb_array"], "render_fps": 2}
+
+    def __init__(self, n_robots: int = 2, max_steps: int | None = DEFAULT_MAX_STEPS, render_mode: str | None = None):
+        self.n_robots = check_n_robots(n_robots)
+        if max_steps is not None and (not isinstance(max_steps, (int, np.integer)) or max_steps < 1):
+            raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.max_steps = max_steps
+        self.render_mode = render_mode
+        self.possible_agents = [f"robot_{i}" for i in range(self.n_robots)]
+        self.agents: list[str] = []
+        self._observation_space = spaces.Box(-1.0, 1.0, (CONFLICT_STATE_SIZE,), np.float32)
+        self._action_space = spaces.Discrete(N_ACTIONS)
+        self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
+        self._action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
+        self._rng = np.random.default_rng()
+        self.instance: ConflictInstance | None = None
+        self.config: tuple[int, ...] = ()
+        self.steps = 0
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._action_spaces[agent]
+
+    # -- state ---------------------------------------------------------------------
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``(n, 2)`` board coordinates of the robots."""
+        return CLOCKWISE[list(self.config)]
+
+    @property
+    def targets(self) -> np.ndarray:
+        """``(n, 2)`` target coordinates of the robots."""
+        return np.array(self.instance.targets, dtype=np.int64)
+
+    def observe(self, i: int) -> np.ndarray:
+        """The 12-number state of robot ``i``."""
+        return conflict_state(i, self.positions, self.targets)
+
+    def action_mask(self, i: int) -> np.ndarray:
+        """Available actions of robot ``i`` as bools (moves that stay on the board; STAY).
+
+        ``infos[agent]["action_mask"]`` carries the same as int8, the dtype Gymnasium's
+        ``Discrete.sample(mask=...)`` takes."""
+        return NODE_MASK[self.config[i]].copy()
+
+    def _get_obs(self) -> dict[str, np.ndarray]:
+        return {a: self.observe(i) for i, a in enumerate(self.agents)}
+
+    def _get_infos(self, collision: bool = False, solved: bool = False) -> dict[str, dict[str, Any]]:
+        return {
+            a: {"action_mask": self.action_mask(i).astype(np.int8), "collision": collision, "solved": solved}
+            for i, a in enumerate(self.agents)
+        }
+
+    # -- dynamics ------------------------------------------------------------------
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+            for i, a in enumerate(self.possible_agents):
+                self._action_spaces[a].seed(seed + i)
+        instance = (options or {}).get("instance")
+        if instance is None:
+            instance = sample_instance(self._rng, self.n_robots)
+        else:
+            instance.validate()
+            if instance.n_robots != self.n_robots:
+                raise ValueError(f"instance has {instance.n_robots} robots, this game has n_robots={self.n_robots}")
+        self.instance = instance
+        self.config = tuple(instance.start)
+        self.steps = 0
+        self.agents = list(self.possible_agents)
+        return self._get_obs(), self._get_infos()
+
+    def step(self, actions: dict[str, int]):
+        if not self.agents:
+            raise RuntimeError("step() called on a finished game; call reset() first")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"actions missing for agents {missing}")
+        joint = []
+        for a in self.agents:
+            act = actions[a]
+            if not self._action_spaces[a].contains(act):
+                raise ValueError(f"action for {a} must be in Discrete(5) (0..4), got {act!r}")
+            joint.append(int(act))
+        before = self.positions
+        self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(self.config, joint))
+        self.steps += 1
+        collision = bool(collision_pairs(before, self.positions))
+        solved = not collision and self.config == self.instance.goals
+        reward = COLLISION_REWARD if collision else SUCCESS_REWARD if solved else STEP_REWARD
+        terminated = collision or solved
+        truncated = not terminated and self.max_steps is not None and self.steps >= self.max_steps
+        obs, infos = self._get_obs(), self._get_infos(collision, solved)
+        rewards = {a: reward for a in self.agents}
+        terms = {a: terminated for a in self.agents}
+        truncs = {a: truncated for a in self.agents}
+        if terminated or truncated:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    # -- pictures ------------------------------------------------------------------
+
+    def render(self):
+        if self.render_mode is None or self.instance is None:
+            return None
+        return self.render_ansi() if self.render_mode == "ansi" else self.render_rgb()
+
+    def render_ansi(self) -> str:
+        """Text picture of the 4x4 neighbourhood: ``Ri`` robot i, ``ti`` its target,
+        ``gi`` its goal node (when empty), ``.`` other nodes; ``+`` marks the board."""
+        lo, span = TARGET_COORDS[0], len(TARGET_COORDS)
+        glyphs = {(x, y): " +" for x, y in CLOCKWISE}
+        for i, g in enumerate(self.instance.goals):
+            glyphs[tuple(CLOCKWISE[g])] = f"g{i}"
+        for i, t in enumerate(self.instance.targets):
+            glyphs[tuple(t)] = f"t{i}"
+        for i, p in enumerate(self.positions):
+            glyphs[tuple(int(c) for c in p)] = f"R{i}"
+        return ansi_grid(span, span, glyphs, origin=(lo, lo))
+
+    def render_rgb(self) -> np.ndarray:
+        """RGB picture: white board cells, robots as filled squares, goals as outlines,
+        targets as dots, each in its robot's colour."""
+        lo, span = TARGET_COORDS[0], len(TARGET_COORDS)
+        canvas = GridCanvas(span, span, origin=(lo, lo))
+        for x, y in CLOCKWISE:
+            canvas.fill(x, y, BOARD)
+        for i in range(self.n_robots):
+            colour = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
+            gx, gy = CLOCKWISE[self.instance.goals[i]]
+            canvas.ring(gx, gy, colour)
+            px, py = self.positions[i]
+            canvas.fill(px, py, colour, inset=8)
+            tx, ty = self.instance.targets[i]
+            canvas.dot(tx, ty, colour, radius=4)
+        return canvas.image
+
+    def close(self) -> None:
+        pass
+
