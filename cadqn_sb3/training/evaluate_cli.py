@@ -1,0 +1,83 @@
+"""``cadqn evaluate``: score a policy on random game instances against the exact solvers."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cadqn_sb3.cli import CliError, positive_int
+from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        help="score a checkpoint (SB3 .zip or exported policy .json) on random game instances",
+        description="Play N random instances per robot count with every robot on the policy (greedy, masked) "
+        "and report collision-free rate, solved rate, mean return and mean gap to the exact optimum "
+        "(conflict game), or reach rate and path length over the shortest path (conflict-free game).",
+    )
+    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint or an exported policy .json")
+    p.add_argument("--episodes", type=positive_int, default=10_000, help="instances per robot count (default: 10000)")
+    p.add_argument("--robots", type=int, nargs="+", default=[2, 3, 4], help="robot counts, each 2..4 (default: 2 3 4)")
+    p.add_argument(
+        "--masked", type=int, nargs="+", default=[0, 2], help="masked nodes, conflict-free game only (default: 0 2)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the instance draws (default: 0)")
+    p.add_argument("--game", choices=("conflict", "conflict_free"), help="fail unless the checkpoint is for this game")
+    p.add_argument("--obs-mode", choices=("paper", "extended"), help="fail unless the checkpoint reads this observation")
+    p.add_argument("--json", type=Path, help="also write the report as JSON to this file")
+    p.set_defaults(handler=run)
+
+
+def load_actor(path: Path):
+    """An actor for ``path``: an SB3 ``.zip`` (needs SB3) or an exported ``.json`` policy."""
+    if not path.exists():
+        raise CliError(f"checkpoint not found: {path}")
+    if path.suffix == ".zip":
+        from stable_baselines3 import DQN
+
+        from cadqn_sb3.training.evaluation import SB3Actor
+
+        try:
+            model = DQN.load(path, device="cpu")
+        except Exception as err:  # SB3 raises many kinds on a bad zip
+            raise CliError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
+        return SB3Actor(model)
+    from cadqn_sb3.runtime import policy_runner
+
+    return policy_runner.load(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    for n in args.robots:
+        if not 2 <= n <= 4:
+            raise CliError(f"--robots: each robot count must be in 2..4, got {n}")
+    actor = load_actor(args.checkpoint)
+    if args.game and actor.game != args.game:
+        raise CliError(f"{args.checkpoint} is a {actor.game} policy, not {args.game}")
+    if args.obs_mode and actor.obs_mode != args.obs_mode:
+        raise CliError(f"{args.checkpoint} reads the {actor.obs_mode} observation, not {args.obs_mode}")
+    act = actor.act if hasattr(actor, "act") else actor
+    report = {"checkpoint": str(args.checkpoint), "game": actor.game, "obs_mode": actor.obs_mode, "seed": args.seed}
+    if actor.game == "conflict":
+        scores = [evaluate_conflict(act, n, args.episodes, seed=args.seed + n) for n in args.robots]
+        print(f"{'robots':>6} {'episodes':>8} {'collision-free':>14} {'solved':>8} {'return':>8} {'optimum':>8} {'gap':>7}")
+        for s in scores:
+            print(
+                f"{s.n_robots:>6} {s.episodes:>8} {s.collision_free:>14.2%} {s.solved:>8.2%} "
+                f"{s.mean_return:>8.3f} {s.mean_optimal_return:>8.3f} {s.mean_gap:>7.3f}"
+            )
+    else:
+        scores = [evaluate_conflict_free(act, args.episodes, seed=args.seed + m, n_masked=m) for m in args.masked]
+        print(f"{'masked':>6} {'episodes':>8} {'reached':>8} {'path/shortest':>13} {'return':>8}")
+        for s in scores:
+            print(f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}")
+    report["scores"] = [s.as_dict() for s in scores]
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+        tmp.replace(args.json)
+        print(f"wrote {args.json}", file=sys.stderr)
+    return 0

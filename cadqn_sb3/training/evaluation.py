@@ -1,0 +1,159 @@
+"""Score a CA-DQN policy on random game instances against the exact solvers.
+
+Every robot of a conflict game acts with the same policy on its own observation
+(decentralised, as in deployment); all episodes run in lockstep so each step is one
+batched forward pass. An *actor* is any ``act(states, masks) -> actions`` with raw
+states ``(k, d)`` (12 or 2 numbers), bool masks ``(k, 5)``: an SB3 model through
+:class:`SB3Actor`, or an exported policy from :mod:`cadqn_sb3.runtime.policy_runner`.
+"""
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from cadqn_sb3.core import Action
+from cadqn_sb3.envs.conflict_free_env import ConflictFreeEnv
+from cadqn_sb3.envs.conflict_game import ConflictGame
+from cadqn_sb3.envs.conflict_instances import optimal_return, sample_instance
+
+Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass
+class ConflictScore:
+    """Results of one robot count: rates are fractions of episodes."""
+
+    n_robots: int
+    episodes: int
+    collision_free: float
+    solved: float
+    mean_return: float
+    mean_optimal_return: float
+    mean_gap: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class ConflictFreeScore:
+    """Results of the conflict-free game: reach rate and path length over shortest."""
+
+    n_masked: int
+    episodes: int
+    reached: float
+    mean_path_ratio: float
+    mean_return: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def evaluate_conflict(
+    actor: Actor, n_robots: int, episodes: int, seed: int, max_steps: int = 20, batch: int = 2000
+) -> ConflictScore:
+    """Play ``episodes`` random instances with ``n_robots`` robots, every robot on ``actor``."""
+    rng = np.random.default_rng(seed)
+    returns, optimal, solved, collided = [], [], [], []
+    for start in range(0, episodes, batch):
+        games = []
+        for _ in range(min(batch, episodes - start)):
+            game = ConflictGame(n_robots, max_steps=max_steps)
+            game.reset(options={"instance": sample_instance(rng, n_robots)})
+            games.append(game)
+        totals = np.zeros(len(games))
+        outcome = [None] * len(games)
+        live = list(range(len(games)))
+        while live:
+            states = np.stack([games[g].observe(i) for g in live for i in range(n_robots)])
+            masks = np.stack([games[g].action_mask(i) for g in live for i in range(n_robots)])
+            actions = np.asarray(actor(states, masks)).reshape(len(live), n_robots)
+            still = []
+            for row, g in enumerate(live):
+                game = games[g]
+                _, rewards, terms, truncs, infos = game.step(dict(zip(game.agents, actions[row].tolist())))
+                first = game.possible_agents[0]
+                totals[g] += rewards[first]
+                if terms[first] or truncs[first]:
+                    outcome[g] = (infos[first]["solved"], infos[first]["collision"])
+                else:
+                    still.append(g)
+            live = still
+        for g, game in enumerate(games):
+            returns.append(totals[g])
+            optimal.append(optimal_return(game.instance))
+            solved.append(outcome[g][0])
+            collided.append(outcome[g][1])
+    returns_arr, optimal_arr = np.array(returns), np.array(optimal)
+    return ConflictScore(
+        n_robots=n_robots,
+        episodes=episodes,
+        collision_free=float(1 - np.mean(collided)),
+        solved=float(np.mean(solved)),
+        mean_return=float(returns_arr.mean()),
+        mean_optimal_return=float(optimal_arr.mean()),
+        mean_gap=float((optimal_arr - returns_arr).mean()),
+    )
+
+
+def evaluate_conflict_free(
+    actor: Actor, episodes: int, seed: int, n_masked: int = 0, grid_size: int = 5, max_steps: int = 40
+) -> ConflictFreeScore:
+    """Play ``episodes`` random conflict-free instances greedily with ``actor``."""
+    env = ConflictFreeEnv(grid_size=grid_size, n_masked=n_masked)
+    rng_seed = np.random.SeedSequence(seed)
+    reached, ratios, returns = [], [], []
+    for child in rng_seed.spawn(episodes):
+        obs, _ = env.reset(seed=int(child.generate_state(1)[0]))
+        shortest = env.shortest_path()
+        total, steps, done = 0.0, 0, False
+        while not done and steps < max_steps:
+            action = int(np.asarray(actor(obs["state"][None], obs["action_mask"][None].astype(bool))).reshape(-1)[0])
+            obs, reward, done, _, _ = env.step(action)
+            total += reward
+            steps += 1
+        reached.append(done)
+        returns.append(total)
+        if done:
+            ratios.append(steps / shortest)
+    return ConflictFreeScore(
+        n_masked=n_masked,
+        episodes=episodes,
+        reached=float(np.mean(reached)),
+        mean_path_ratio=float(np.mean(ratios)) if ratios else float("nan"),
+        mean_return=float(np.mean(returns)),
+    )
+
+
+class SB3Actor:
+    """An :data:`Actor` over a trained SB3 DQN with a CA-DQN policy (masked greedy)."""
+
+    def __init__(self, model):
+        import torch as th
+
+        from cadqn_sb3.core.observation import network_input
+        from cadqn_sb3.policies import CADQNPolicy
+
+        if not isinstance(model.policy, CADQNPolicy):
+            raise ValueError(f"checkpoint policy is {type(model.policy).__name__}, not a CA-DQN policy")
+        self._th = th
+        self._network_input = network_input
+        self.model = model
+        self.game = model.policy.architecture
+        size = int(model.observation_space["state"].shape[0])
+        self.obs_mode = "extended" if (self.game == "conflict" and size == 17) else "paper"
+        self.state_size = size - (5 if self.obs_mode == "extended" else 0)
+
+    def __call__(self, states: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        th = self._th
+        inputs = self._network_input(states, masks, self.obs_mode)
+        q_net = self.model.policy.q_net
+        with th.no_grad():
+            obs = {"state": th.as_tensor(inputs), "action_mask": th.as_tensor(masks.astype(np.int8))}
+            return q_net._predict(obs).cpu().numpy()
+
+
+def stay_actor(states: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    """An actor that always stays (a baseline for tests and sanity checks)."""
+    return np.full(len(states), int(Action.STAY))
