@@ -26,6 +26,9 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
+train: $(STAMP)
+	PY=$(PY) bash scripts/train_curriculum.sh
+
 bench: $(STAMP)
 	$(PY) benchmarks/env_step.py
 

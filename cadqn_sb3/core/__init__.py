@@ -12,6 +12,7 @@ from cadqn_sb3.core.encoding import (
     FREE_STATE_SIZE,
     conflict_free_state,
     conflict_state,
+    conflict_states,
     sign,
 )
 from cadqn_sb3.core.masks import move_mask
@@ -27,6 +28,7 @@ __all__ = [
     "collision_pairs",
     "conflict_free_state",
     "conflict_state",
+    "conflict_states",
     "has_collision",
     "move_mask",
     "sign",

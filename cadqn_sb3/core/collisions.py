@@ -5,28 +5,40 @@ exchanging nodes (swap collision). A robot may move into a node that another rob
 leaves in the same step.
 """
 
+from collections.abc import Hashable, Sequence
+
 import numpy as np
 
+Positions = np.ndarray | Sequence[Hashable]
 
-def collision_pairs(before: np.ndarray, after: np.ndarray) -> list[tuple[int, int]]:
+
+def _keys(positions: Positions) -> list:
+    """Node identities: rows of an ``(n, 2)`` array as tuples, or the items of a sequence."""
+    if isinstance(positions, np.ndarray) and positions.ndim == 2:
+        return [tuple(row) for row in positions.tolist()]
+    return list(positions)
+
+
+def collision_pairs(before: Positions, after: Positions) -> list[tuple[int, int]]:
     """The pairs ``(i, j)``, ``i < j``, of robots that collide in the step ``before -> after``.
 
-    :param before: ``(n, 2)`` node coordinates before the step.
-    :param after: ``(n, 2)`` node coordinates after the step.
+    :param before: the robots' nodes before the step: ``(n, 2)`` coordinates or any
+        sequence of hashable node identities (e.g. node indices).
+    :param after: the robots' nodes after the step, in the same form.
     """
-    before = np.asarray(before)
-    after = np.asarray(after)
-    n = len(before)
-    pairs = []
-    for i in range(n):
-        for j in range(i + 1, n):
-            vertex = np.array_equal(after[i], after[j])
-            swap = np.array_equal(after[i], before[j]) and np.array_equal(after[j], before[i])
-            if vertex or swap:
-                pairs.append((i, j))
-    return pairs
+    b, a = _keys(before), _keys(after)
+    n = len(b)
+    return [
+        (i, j)
+        for i in range(n)
+        for j in range(i + 1, n)
+        if a[i] == a[j] or (a[i] == b[j] and a[j] == b[i])
+    ]
 
 
-def has_collision(before: np.ndarray, after: np.ndarray) -> bool:
+def has_collision(before: Positions, after: Positions) -> bool:
     """Whether any two robots collide in the step ``before -> after``."""
-    return bool(collision_pairs(before, after))
+    b, a = _keys(before), _keys(after)
+    if len(set(a)) < len(a):
+        return True
+    return any(a[i] == b[j] and a[j] == b[i] for i in range(len(a)) for j in range(i + 1, len(a)))

@@ -29,34 +29,51 @@ def conflict_free_state(position: np.ndarray, target: np.ndarray) -> np.ndarray:
     return sign(np.asarray(target) - np.asarray(position))
 
 
+#: ``SLOT[y][x]``: clockwise index of the region node at offset (x, y).
+_SLOT = ((0, 1), (3, 2))
+
+
+def conflict_states(
+    positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray = (0, 0)
+) -> np.ndarray:
+    """The 12-number conflict state of every robot, as an ``(n, 12)`` float32 array.
+
+    :param positions: ``(n, 2)`` node coordinates of the robots; robots outside the 2x2
+        region at ``origin`` are seen by nobody and get a row of zeros.
+    :param targets: ``(n, 2)`` coordinates of each robot's target (may lie outside).
+    :param origin: coordinates of the region's top-left node.
+
+    A node holding several robots (only after a collision) shows the robot itself on its
+    own node, else the lowest-indexed occupant.
+    """
+    positions = np.asarray(positions)
+    rel = (positions - np.asarray(origin)).tolist()
+    signs = np.sign(np.asarray(targets) - positions).astype(np.float32)
+    slots = [_SLOT[y][x] if 0 <= x <= 1 and 0 <= y <= 1 else -1 for x, y in rel]
+    table = np.zeros((4, 3), dtype=np.float32)
+    for r in reversed(range(len(slots))):
+        if slots[r] >= 0:
+            table[slots[r], :2] = signs[r]
+    out = np.zeros((len(slots), 4, 3), dtype=np.float32)
+    for i, s in enumerate(slots):
+        if s >= 0:
+            out[i] = np.roll(table, -s, axis=0)
+            out[i, 0, :2] = signs[i]
+            out[i, 0, 2] = 1.0
+    return out.reshape(len(slots), CONFLICT_STATE_SIZE)
+
+
 def conflict_state(
     own: int,
     positions: np.ndarray,
     targets: np.ndarray,
     origin: tuple[int, int] | np.ndarray = (0, 0),
 ) -> np.ndarray:
-    """The 12-number conflict state of robot ``own``.
+    """The 12-number conflict state of robot ``own`` (see :func:`conflict_states`).
 
-    :param own: index of the robot whose state this is; it must stand in the region.
-    :param positions: ``(n, 2)`` node coordinates of the robots (any robots outside the
-        2x2 region are ignored).
-    :param targets: ``(n, 2)`` coordinates of each robot's target (may lie outside).
-    :param origin: coordinates of the region's top-left node.
-    :return: float32 array of 12 numbers.
+    Raises ``ValueError`` if robot ``own`` is not in the region.
     """
-    positions = np.asarray(positions)
-    targets = np.asarray(targets)
-    nodes = CLOCKWISE + np.asarray(origin)
-    at_node = np.all(positions[None, :, :] == nodes[:, None, :], axis=2)  # (4, n)
-    own_slot = np.flatnonzero(at_node[:, own])
-    if own_slot.size != 1:
-        raise ValueError(f"robot {own} at {positions[own].tolist()} is not in the 2x2 region at {list(origin)}")
-    state = np.zeros((4, 3), dtype=np.float32)
-    for k in range(4):
-        slot = (own_slot[0] + k) % 4
-        occupants = np.flatnonzero(at_node[slot])
-        if occupants.size:
-            r = occupants[0]
-            state[k, :2] = sign(targets[r] - positions[r])
-            state[k, 2] = 1.0 if r == own else 0.0
-    return state.reshape(CONFLICT_STATE_SIZE)
+    x, y = (np.asarray(positions)[own] - np.asarray(origin)).tolist()
+    if not (0 <= x <= 1 and 0 <= y <= 1):
+        raise ValueError(f"robot {own} at {np.asarray(positions)[own].tolist()} is not in the 2x2 region at {list(origin)}")
+    return conflict_states(positions, targets, origin)[own]

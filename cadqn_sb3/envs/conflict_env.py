@@ -8,8 +8,9 @@ from gymnasium import spaces
 
 from cadqn_sb3.core import CONFLICT_STATE_SIZE, N_ACTIONS
 from cadqn_sb3.core.observation import check_obs_mode, network_input, network_input_size
-from cadqn_sb3.envs.conflict_board import optimal_joint_action
+from cadqn_sb3.envs.conflict_board import NODE_MASK, optimal_joint_action
 from cadqn_sb3.envs.conflict_game import ConflictGame, check_n_robots
+from cadqn_sb3.envs.conflict_instances import sample_instance
 
 #: A teammate policy maps a batch of observations (the same Dict this env returns, with
 #: a leading batch axis) to one action per row.
@@ -74,9 +75,12 @@ class ConflictEnv(gym.Env):
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 2}
 
     def __init__(self, n_robots: int | Sequence[int] = 2, obs_mode: str = "paper", render_mode: str | None = None):
-        counts = (n_robots,) if np.isscalar(n_robots) else tuple(n_robots)
-        if not counts:
-            raise ValueError("n_robots must be an integer in 2..4 or a non-empty list of them, got []")
+        if np.isscalar(n_robots):
+            counts = (n_robots,)
+        elif isinstance(n_robots, (list, tuple, np.ndarray)) and len(n_robots) > 0:
+            counts = tuple(n_robots)
+        else:
+            raise ValueError(f"n_robots must be an integer in 2..4 or a non-empty list of them, got {n_robots!r}")
         self.robot_counts = tuple(sorted({check_n_robots(n) for n in counts}))
         self.obs_mode = check_obs_mode(obs_mode)
         self.render_mode = render_mode
@@ -97,7 +101,7 @@ class ConflictEnv(gym.Env):
         self.teammate_policy = policy
 
     def _observe(self, i: int) -> dict[str, np.ndarray]:
-        return masked_observation(self.game.observe(i), self.game.action_mask(i), self.obs_mode)
+        return masked_observation(self.game.observe(i), NODE_MASK[self.game.config[i]], self.obs_mode)
 
     def _get_obs(self) -> dict[str, np.ndarray]:
         return self._observe(self.robot)
@@ -107,7 +111,7 @@ class ConflictEnv(gym.Env):
 
     def action_masks(self) -> np.ndarray:
         """Boolean ``(5,)`` mask of the presented robot's available actions."""
-        return self.game.action_mask(self.robot)
+        return NODE_MASK[self.game.config[self.robot]].copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -117,7 +121,10 @@ class ConflictEnv(gym.Env):
         if n not in self.games:
             raise ValueError(f"instance has {n} robots; this env was made with n_robots={list(self.robot_counts)}")
         self.game = self.games[n]
-        self.game.reset(seed=int(self.np_random.integers(2**31)), options={"instance": instance} if instance else None)
+        if instance is None:
+            self.game.begin(sample_instance(self.np_random, n))
+        else:
+            self.game.reset(options={"instance": instance})
         robot = options.get("robot")
         self.robot = int(self.np_random.integers(n)) if robot is None else int(robot)
         if not 0 <= self.robot < n:
@@ -131,23 +138,20 @@ class ConflictEnv(gym.Env):
         if self.teammate_policy is None:
             plan = optimal_joint_action(self.game.config, self.game.instance.goals)
             return np.array([plan[i] for i in others])
-        batch = [self._observe(i) for i in others]
-        obs = {k: np.stack([o[k] for o in batch]) for k in batch[0]}
+        states = self.game.states()[others]
+        masks = NODE_MASK[[self.game.config[i] for i in others]]
+        obs = {"state": network_input(states, masks, self.obs_mode), "action_mask": masks.astype(np.int8)}
         return np.asarray(self.teammate_policy(obs)).reshape(len(others))
 
     def step(self, action):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be in Discrete(5) (0..4), got {action!r}")
-        joint = {}
-        teammates = iter(self._teammate_actions())
-        for i, agent in enumerate(self.game.agents):
-            joint[agent] = int(action) if i == self.robot else int(next(teammates))
-        _, rewards, terms, _, infos = self.game.step(joint)
-        me = self.game.possible_agents[self.robot]
-        info = infos[me]
+        joint = list(self._teammate_actions())
+        joint.insert(self.robot, int(action))
+        reward, collision, solved = self.game.advance(tuple(int(a) for a in joint))
         if self.render_mode is not None:
             self.render()
-        return self._get_obs(), float(rewards[me]), bool(terms[me]), False, self._get_info(info["collision"], info["solved"])
+        return self._get_obs(), reward, collision or solved, False, self._get_info(collision, solved)
 
     def render(self):
         return self.game.render()

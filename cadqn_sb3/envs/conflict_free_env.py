@@ -34,7 +34,12 @@ def shortest_path_length(
 
 def check_grid_size(grid_size: int | tuple[int, int]) -> tuple[int, int]:
     """``(width, height)`` from an int or a pair; ``ValueError`` unless both are >= 2."""
-    w, h = (grid_size, grid_size) if np.isscalar(grid_size) else tuple(grid_size)
+    if np.isscalar(grid_size):
+        w, h = grid_size, grid_size
+    elif isinstance(grid_size, (tuple, list)) and len(grid_size) == 2:
+        w, h = grid_size
+    else:
+        raise ValueError(f"grid_size must be an integer >= 2 or a pair of them (width, height), got {grid_size!r}")
     if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h)) or w < 2 or h < 2:
         raise ValueError(f"grid_size must be an integer >= 2 or a pair of them (width, height), got {grid_size!r}")
     return int(w), int(h)
@@ -123,12 +128,8 @@ class ConflictFreeEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
-        if "start" in options:
-            self.position = tuple(int(c) for c in options["start"])
-            self.target = tuple(int(c) for c in options["target"])
-            self.blocked = frozenset(tuple(int(c) for c in b) for b in options.get("blocked", ()))
-            if self.shortest_path() is None or self.position == self.target:
-                raise ValueError(f"options give no solvable instance: {options}")
+        if "start" in options or "target" in options:
+            self._set_instance(options)
         else:
             cells = [(x, y) for y in range(self.height) for x in range(self.width)]
             while True:
@@ -140,6 +141,20 @@ class ConflictFreeEnv(gym.Env):
         if self.render_mode is not None:
             self.render()
         return self._get_obs(), self._get_info()
+
+    def _set_instance(self, options: dict) -> None:
+        for key in ("start", "target"):
+            if key not in options:
+                raise ValueError(f"reset options need both 'start' and 'target'; '{key}' is missing")
+        start = tuple(int(c) for c in options["start"])
+        target = tuple(int(c) for c in options["target"])
+        blocked = frozenset(tuple(int(c) for c in b) for b in options.get("blocked", ()))
+        for key, node in (("start", start), ("target", target)):
+            if not (0 <= node[0] < self.width and 0 <= node[1] < self.height) or node in blocked:
+                raise ValueError(f"options {key} {node} must be a free node of the {self.width}x{self.height} grid")
+        if start == target or shortest_path_length(start, target, self.width, self.height, blocked) is None:
+            raise ValueError(f"options give no solvable instance: start {start}, target {target}, blocked {sorted(blocked)}")
+        self.position, self.target, self.blocked = start, target, blocked
 
     def step(self, action):
         if not self.action_space.contains(action):

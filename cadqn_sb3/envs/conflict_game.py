@@ -6,7 +6,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, N_ACTIONS, collision_pairs, conflict_state
+from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, N_ACTIONS, conflict_states, has_collision
 from cadqn_sb3.envs.conflict_board import MAX_ROBOTS, MIN_ROBOTS, NEXT_NODE, NODE_MASK
 from cadqn_sb3.envs.conflict_instances import TARGET_COORDS, ConflictInstance, sample_instance
 from cadqn_sb3.envs.rendering import ROBOT_COLOURS, BOARD, GridCanvas, ansi_grid
@@ -74,7 +74,9 @@ class ConflictGame(ParallelEnv):
 
     def __init__(self, n_robots: int = 2, max_steps: int | None = DEFAULT_MAX_STEPS, render_mode: str | None = None):
         self.n_robots = check_n_robots(n_robots)
-        if max_steps is not None and (not isinstance(max_steps, (int, np.integer)) or max_steps < 1):
+        if max_steps is not None and (
+            isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1
+        ):
             raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
@@ -90,6 +92,7 @@ class ConflictGame(ParallelEnv):
         self.instance: ConflictInstance | None = None
         self.config: tuple[int, ...] = ()
         self.steps = 0
+        self._states: np.ndarray | None = None  # every robot's 12 numbers, for this config
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._observation_spaces[agent]
@@ -107,11 +110,17 @@ class ConflictGame(ParallelEnv):
     @property
     def targets(self) -> np.ndarray:
         """``(n, 2)`` target coordinates of the robots."""
-        return np.array(self.instance.targets, dtype=np.int64)
+        return self._targets
+
+    def states(self) -> np.ndarray:
+        """``(n, 12)``: every robot's 12-number state (computed once per configuration)."""
+        if self._states is None:
+            self._states = conflict_states(self.positions, self._targets)
+        return self._states
 
     def observe(self, i: int) -> np.ndarray:
         """The 12-number state of robot ``i``."""
-        return conflict_state(i, self.positions, self.targets)
+        return self.states()[i]
 
     def action_mask(self, i: int) -> np.ndarray:
         """Available actions of robot ``i`` as bools (moves that stay on the board; STAY).
@@ -121,7 +130,8 @@ class ConflictGame(ParallelEnv):
         return NODE_MASK[self.config[i]].copy()
 
     def _get_obs(self) -> dict[str, np.ndarray]:
-        return {a: self.observe(i) for i, a in enumerate(self.agents)}
+        states = self.states()
+        return {a: states[i] for i, a in enumerate(self.agents)}
 
     def _get_infos(self, collision: bool = False, solved: bool = False) -> dict[str, dict[str, Any]]:
         return {
@@ -143,15 +153,40 @@ class ConflictGame(ParallelEnv):
             instance.validate()
             if instance.n_robots != self.n_robots:
                 raise ValueError(f"instance has {instance.n_robots} robots, this game has n_robots={self.n_robots}")
+        self.begin(instance)
+        return self._get_obs(), self._get_infos()
+
+    def begin(self, instance: ConflictInstance) -> None:
+        """Start a game on ``instance`` (trusted: drawn by the generator or validated)."""
         self.instance = instance
+        self._targets = np.array(instance.targets, dtype=np.int64)
         self.config = tuple(instance.start)
+        self._states = None
         self.steps = 0
         self.agents = list(self.possible_agents)
-        return self._get_obs(), self._get_infos()
+
+    def advance(self, joint: tuple[int, ...]) -> tuple[float, bool, bool]:
+        """Play one joint action (trusted ints 0..4); return (reward, collision, solved).
+
+        Raises ``RuntimeError`` once the game has ended (until the next ``begin``/``reset``).
+        """
+        if not self.agents:
+            raise RuntimeError("step() called on a finished game; call reset() first")
+        before = self.config
+        self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(before, joint))
+        self._states = None
+        self.steps += 1
+        collision = has_collision(before, self.config)
+        solved = not collision and self.config == self.instance.goals
+        reward = COLLISION_REWARD if collision else SUCCESS_REWARD if solved else STEP_REWARD
+        if collision or solved:
+            self.agents = []
+        return reward, collision, solved
 
     def step(self, actions: dict[str, int]):
         if not self.agents:
             raise RuntimeError("step() called on a finished game; call reset() first")
+        agents = list(self.agents)
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"actions missing for agents {missing}")
@@ -161,18 +196,14 @@ class ConflictGame(ParallelEnv):
             if not self._action_spaces[a].contains(act):
                 raise ValueError(f"action for {a} must be in Discrete(5) (0..4), got {act!r}")
             joint.append(int(act))
-        before = self.positions
-        self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(self.config, joint))
-        self.steps += 1
-        collision = bool(collision_pairs(before, self.positions))
-        solved = not collision and self.config == self.instance.goals
-        reward = COLLISION_REWARD if collision else SUCCESS_REWARD if solved else STEP_REWARD
+        reward, collision, solved = self.advance(tuple(joint))
         terminated = collision or solved
         truncated = not terminated and self.max_steps is not None and self.steps >= self.max_steps
+        self.agents = agents
         obs, infos = self._get_obs(), self._get_infos(collision, solved)
-        rewards = {a: reward for a in self.agents}
-        terms = {a: terminated for a in self.agents}
-        truncs = {a: truncated for a in self.agents}
+        rewards = {a: reward for a in agents}
+        terms = {a: terminated for a in agents}
+        truncs = {a: truncated for a in agents}
         if terminated or truncated:
             self.agents = []
         return obs, rewards, terms, truncs, infos

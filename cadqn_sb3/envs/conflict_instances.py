@@ -71,6 +71,8 @@ class ConflictInstance:
             raise ValueError(f"targets must lie in {TARGET_COORDS}^2, got {self.targets}")
         if len(set(self.goals)) != n:
             raise ValueError(f"goal nodes must be distinct, got {self.goals} from targets {self.targets}")
+        if tuple(self.start) == self.goals:
+            raise ValueError(f"instance is already solved: start {self.start} == goals {self.goals}")
         if steps_to_goal(self.start, self.goals) is None:
             raise ValueError(f"goals {self.goals} are unreachable from {self.start}")
 
