@@ -1,4 +1,4 @@
-"""The ``cadqn`` command: what rl-zoo does not do (evaluate, export, mission, study, games).
+"""The cadqn command: what rl-zoo does not do (evaluate, export, mission, study, games).
 
 Each subcommand lives in the module that owns its concept and registers itself here
 through ``add_parser(subparsers)``; it returns an exit code. Bad input raises
@@ -11,7 +11,11 @@ import sys
 from collections.abc import Sequence
 
 #: Modules that provide a subcommand, in the order ``--help`` lists them.
-SUBCOMMAND_MODULES = ("cadqn_sb3.envs.games_cli",)
+SUBCOMMAND_MODULES = (
+    "cadqn_sb3.training.evaluate_cli",
+    "cadqn_sb3.export.export_cli",
+    "cadqn_sb3.envs.games_cli",
+)
 
 
 class CliError(Exception):
@@ -58,4 +62,8 @@ def positive_int(text: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run the imported module's main, so that `python -m cadqn_sb3.cli` and the
+    # subcommand modules share one CliError class (not __main__.CliError).
+    from cadqn_sb3 import cli
+
+    sys.exit(cli.main())

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from cadqn_sb3.cli import CliError, positive_int
-from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free
+from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -35,15 +35,7 @@ def load_actor(path: Path):
     if not path.exists():
         raise CliError(f"checkpoint not found: {path}")
     if path.suffix == ".zip":
-        from stable_baselines3 import DQN
-
-        from cadqn_sb3.training.evaluation import SB3Actor
-
-        try:
-            model = DQN.load(path, device="cpu")
-        except Exception as err:  # SB3 raises many kinds on a bad zip
-            raise CliError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
-        return SB3Actor(model)
+        return load_checkpoint(path)[1]
     from cadqn_sb3.runtime import policy_runner
 
     return policy_runner.load(path)

@@ -9,6 +9,8 @@ states ``(k, d)`` (12 or 2 numbers), bool masks ``(k, 5)``: an SB3 model through
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +18,9 @@ from cadqn_sb3.core import Action
 from cadqn_sb3.envs.conflict_free_env import ConflictFreeEnv
 from cadqn_sb3.envs.conflict_game import ConflictGame
 from cadqn_sb3.envs.conflict_instances import optimal_return, sample_instance
+
+if TYPE_CHECKING:
+    from stable_baselines3 import DQN
 
 Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -152,6 +157,23 @@ class SB3Actor:
         with th.no_grad():
             obs = {"state": th.as_tensor(inputs), "action_mask": th.as_tensor(masks.astype(np.int8))}
             return q_net._predict(obs).cpu().numpy()
+
+
+def load_checkpoint(path: Path) -> tuple["DQN", SB3Actor]:
+    """The SB3 DQN in ``path`` and its :class:`SB3Actor`; ``ValueError`` in one line unless
+    it is a loadable CA-DQN checkpoint."""
+    from stable_baselines3 import DQN
+
+    if not path.is_file():
+        raise ValueError(f"checkpoint not found: {path}")
+    try:
+        model = DQN.load(path, device="cpu")
+    except Exception as err:  # noqa: BLE001 - SB3 raises many kinds on a file it cannot read
+        raise ValueError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
+    try:
+        return model, SB3Actor(model)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
 
 
 def stay_actor(states: np.ndarray, masks: np.ndarray) -> np.ndarray:

@@ -1,0 +1,183 @@
+"""Turn an SB3 checkpoint of a CA-DQN policy into a portable policy (npz + JSON header,
+optionally ONNX) that :mod:`cadqn_sb3.runtime.policy_runner` runs with numpy only.
+
+The exported policy is checked before anything is written: the numpy runner (and
+onnxruntime, for ONNX) must reproduce the torch network's output on probe inputs.
+Files are written to temporary names and renamed into place, the header last, so an
+interrupted export never leaves a header that points at half-written weights.
+"""
+
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
+from cadqn_sb3.export.provenance import provenance
+from cadqn_sb3.training.evaluation import load_checkpoint
+from cadqn_sb3.runtime.policy_runner import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, Policy, sha256_of
+
+#: The forward pass of each CA-DQN body (:mod:`cadqn_sb3.policies.networks`) as a layer
+#: graph: ``(name, "dense", input node, activation)`` or ``(name, "concat", input nodes)``.
+#: Sizes are read from the weights. ``layer4`` is the paper's weightless skip layer.
+GRAPHS = {
+    "conflict": (
+        ("layer1", "dense", INPUT_NODE, "tanh"),
+        ("layer2", "dense", "layer1", "tanh"),
+        ("layer3", "dense", "layer2", "tanh"),
+        ("layer4", "concat", ("layer3", "layer1")),
+        ("layer5", "dense", "layer4", "tanh"),
+        ("output", "dense", "layer5", "linear"),
+    ),
+    "conflict_free": (
+        ("layer1", "dense", INPUT_NODE, "tanh"),
+        ("layer2", "dense", "layer1", "tanh"),
+        ("output", "dense", "layer2", "linear"),
+    ),
+}
+#: Largest difference from torch the export accepts on its probe inputs.
+TOLERANCE = 1e-5
+
+
+@dataclass(frozen=True)
+class ExportedPolicy:
+    """The files one export wrote."""
+
+    header: Path
+    weights: Path
+    onnx: Path | None = None
+
+
+def layer_list(game: str, state_dict: dict[str, np.ndarray], input_size: int) -> list[dict]:
+    """The header's ``layers`` for a ``game`` body with weights ``state_dict``."""
+    sizes = {INPUT_NODE: input_size}
+    layers = []
+    for name, op, source, *activation in GRAPHS[game]:
+        if op == "concat":
+            sizes[name] = sum(sizes[s] for s in source)
+            layers.append({"name": name, "op": op, "inputs": list(source), "size": sizes[name]})
+            continue
+        sizes[name] = int(state_dict[f"{name}.weight"].shape[0])
+        layers.append(
+            {
+                "name": name,
+                "op": op,
+                "input": source,
+                "in_features": sizes[source],
+                "out_features": sizes[name],
+                "activation": activation[0],
+            }
+        )
+    return layers
+
+
+def build_policy(checkpoint: Path) -> tuple[dict, dict[str, np.ndarray], object]:
+    """Header (without file references), weights and the torch body of ``checkpoint``."""
+    model, actor = load_checkpoint(checkpoint)
+    policy = model.policy
+    body = policy.q_net.q_net
+    arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in body.state_dict().items()}
+    input_size = int(model.observation_space["state"].shape[0])
+    header = {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "game": actor.game,
+        "obs_mode": actor.obs_mode,
+        "state_size": actor.state_size,
+        "input_size": input_size,
+        "n_actions": N_ACTIONS,
+        "actions": list(ACTION_NAMES),
+        "layers": layer_list(actor.game, arrays, input_size),
+        "head": policy.head,
+        "bias": bool(policy.bias),
+        "provenance": provenance(checkpoint, model),
+    }
+    return header, arrays, body
+
+
+def probe_inputs(input_size: int, n: int = 256, seed: int = 0) -> np.ndarray:
+    """Network inputs to compare implementations on: the corners and random points of
+    ``[-1, 1]^input_size``, float32."""
+    rng = np.random.default_rng(seed)
+    corners = rng.choice([-1.0, 0.0, 1.0], size=(n // 2, input_size))
+    return np.concatenate([corners, rng.uniform(-1, 1, (n - n // 2, input_size))]).astype(np.float32)
+
+
+def torch_output(body, inputs: np.ndarray) -> np.ndarray:
+    """The torch body's output on ``inputs``."""
+    import torch as th
+
+    with th.no_grad():
+        return body(th.as_tensor(inputs)).numpy()
+
+
+def check_agreement(expected: np.ndarray, got: np.ndarray, what: str) -> None:
+    """``ValueError`` unless ``got`` matches ``expected`` within :data:`TOLERANCE`."""
+    gap = float(np.max(np.abs(expected - got)))
+    if not gap <= TOLERANCE:
+        raise ValueError(f"{what} differs from the torch network by {gap:.3g} (> {TOLERANCE}); nothing was written")
+
+
+def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False) -> ExportedPolicy:
+    """Export the CA-DQN checkpoint ``zip_path`` as ``<out>.json`` + ``<out>.npz``
+    (+ ``<out>.onnx`` with ``onnx=True``).
+
+    :param zip_path: an SB3 ``.zip`` checkpoint of a CA-DQN policy.
+    :param out_path: the output path without suffix (a ``.json``/``.npz``/``.onnx``
+        suffix is dropped); missing folders are created.
+    :param onnx: also write an ONNX model of the network (input ``network_input``,
+        output ``q_values``), checked against onnxruntime.
+    :raises ValueError: one line, if the checkpoint is not a CA-DQN policy or an exported
+        file would not reproduce it.
+    """
+    zip_path, out = Path(zip_path), Path(out_path)
+    if out.suffix in (".json", ".npz", ".onnx"):
+        out = out.with_suffix("")
+    header, arrays, body = build_policy(zip_path)
+    npz_path, header_path = out.with_name(out.name + ".npz"), out.with_name(out.name + ".json")
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    files = {npz_path: buffer.getvalue()}
+    header["weights"] = {"file": npz_path.name, "sha256": sha256_of(files[npz_path])}
+    probe = probe_inputs(header["input_size"])
+    expected = torch_output(body, probe)
+    check_agreement(expected, Policy(header, arrays).q_values(probe), "the numpy policy")
+    onnx_path = None
+    if onnx:
+        from cadqn_sb3.export.onnx_export import INPUT_NAME, OUTPUT_NAME, onnx_model, run_onnx
+
+        onnx_path = out.with_name(out.name + ".onnx")
+        files[onnx_path] = onnx_model(body, header["input_size"])
+        check_agreement(expected, run_onnx(files[onnx_path], probe), "the ONNX model")
+        header["onnx"] = {
+            "file": onnx_path.name,
+            "sha256": sha256_of(files[onnx_path]),
+            "input": INPUT_NAME,
+            "output": OUTPUT_NAME,
+        }
+    files[header_path] = (json.dumps(header, indent=2, default=str) + "\n").encode()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_atomically(files)
+    return ExportedPolicy(header=header_path, weights=npz_path, onnx=onnx_path)
+
+
+def write_atomically(files: dict[Path, bytes]) -> None:
+    """Write each file to a temporary name beside it, then rename all in order (dicts keep
+    insertion order: put the file that refers to the others last)."""
+    temps = []
+    try:
+        for path, data in files.items():
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            temps.append(tmp)
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+        for tmp, path in zip(temps, files):
+            os.replace(tmp, path)
+    finally:
+        for tmp in temps:
+            if os.path.exists(tmp):
+                os.remove(tmp)

@@ -1,0 +1,211 @@
+"""cadqn_sb3.export and ``cadqn export``: an SB3 checkpoint → portable policy files."""
+
+import hashlib
+import json
+from collections import OrderedDict
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3 import DQN
+
+import cadqn_sb3
+from cadqn_sb3.cli import main
+from cadqn_sb3.export import export_checkpoint, policy_export
+from cadqn_sb3.policies import ConflictFreePolicy, ConflictPolicy
+from cadqn_sb3.runtime.policy_runner import load
+from cadqn_sb3.training.replay_buffer import MaskedDictReplayBuffer
+
+
+def make_checkpoint(path: Path, game: str = "conflict", obs_mode: str = "extended", seed: int = 0, **policy_kwargs) -> Path:
+    """Save an untrained CA-DQN model (small buffer, seeded) at ``path``; return it."""
+    if game == "conflict":
+        env, policy = gym.make(cadqn_sb3.CONFLICT_ENV_ID, obs_mode=obs_mode), ConflictPolicy
+    else:
+        env, policy = gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID), ConflictFreePolicy
+    model = DQN(
+        policy, env, replay_buffer_class=MaskedDictReplayBuffer, buffer_size=100, seed=seed, policy_kwargs=policy_kwargs
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory) -> Path:
+    return make_checkpoint(tmp_path_factory.mktemp("ckpt") / "model.zip", net_arch=[8, 7, 6, 5])
+
+
+@pytest.fixture(scope="module")
+def exported(checkpoint, tmp_path_factory) -> tuple[dict, Path]:
+    written = export_checkpoint(checkpoint, tmp_path_factory.mktemp("out") / "policy")
+    return json.loads(written.header.read_text()), written.header
+
+
+def test_export_writes_a_header_describing_the_conflict_network(exported):
+    header, _ = exported
+    assert {k: header[k] for k in ("format", "format_version", "game", "obs_mode", "state_size", "input_size")} == {
+        "format": "cadqn-policy",
+        "format_version": 1,
+        "game": "conflict",
+        "obs_mode": "extended",
+        "state_size": 12,
+        "input_size": 17,
+    }
+    assert header["n_actions"] == 5 and header["actions"] == ["LEFT", "UP", "RIGHT", "DOWN", "STAY"]
+    assert (header["head"], header["bias"]) == ("linear", True)
+    assert [(layer["name"], layer["op"]) for layer in header["layers"]] == [
+        ("layer1", "dense"),
+        ("layer2", "dense"),
+        ("layer3", "dense"),
+        ("layer4", "concat"),
+        ("layer5", "dense"),
+        ("output", "dense"),
+    ]
+    assert header["layers"][3] == {"name": "layer4", "op": "concat", "inputs": ["layer3", "layer1"], "size": 14}
+    assert [layer.get("activation") for layer in header["layers"]] == ["tanh", "tanh", "tanh", None, "tanh", "linear"]
+    assert [layer.get("out_features") for layer in header["layers"]] == [8, 7, 6, None, 5, 5]
+
+
+def test_weights_are_plain_float32_arrays_named_by_layer_and_hashed_in_the_header(exported):
+    header, path = exported
+    npz = path.with_suffix(".npz")
+    assert header["weights"] == {"file": "policy.npz", "sha256": hashlib.sha256(npz.read_bytes()).hexdigest()}
+    with np.load(npz, allow_pickle=False) as arrays:
+        assert sorted(arrays.files) == sorted(f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias"))
+        assert arrays["layer5.weight"].shape == (5, 14) and arrays["layer5.weight"].dtype == np.float32
+
+
+def test_header_records_how_the_policy_was_made(exported, checkpoint):
+    import stable_baselines3
+
+    prov = exported[0]["provenance"]
+    assert prov["cadqn_sb3_version"] == cadqn_sb3.__version__
+    assert prov["stable_baselines3_version"] == stable_baselines3.__version__
+    assert prov["checkpoint"] == {"file": "model.zip", "sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest()}
+    assert prov["policy_class"] == "cadqn_sb3.policies.masked_dqn_policy.ConflictPolicy"
+    assert prov["net_arch"] == [8, 7, 6, 5]
+    assert (prov["seed"], prov["num_timesteps"], prov["zoo"]) == (0, 0, {})
+
+
+def test_provenance_reads_the_rl_zoo_run_beside_the_checkpoint(checkpoint, tmp_path):
+    run = tmp_path / "logs" / "dqn" / "CADQN-Conflict-v0_1"
+    (run / "CADQN-Conflict-v0").mkdir(parents=True)
+    zip_path = run / "CADQN-Conflict-v0.zip"
+    zip_path.write_bytes(checkpoint.read_bytes())
+    # As rl-zoo writes them: yaml.dump of OrderedDicts, with Python tags.
+    config = OrderedDict([("batch_size", 64), ("policy", "cadqn_sb3.policies.ConflictPolicy"), ("policy_kwargs", "dict(net_arch=[64, 64, 64, 64])")])
+    (run / "CADQN-Conflict-v0" / "config.yml").write_text(yaml.dump(config))
+    (run / "CADQN-Conflict-v0" / "args.yml").write_text(yaml.dump(OrderedDict([("env", "CADQN-Conflict-v0"), ("seed", 123)])))
+    (run / "CADQN-Conflict-v0" / "command.txt").write_text("python -m rl_zoo3.train --algo dqn --seed 123\n")
+    prov = json.loads(export_checkpoint(zip_path, tmp_path / "policy").header.read_text())["provenance"]
+    assert prov["zoo"] == {
+        "env": "CADQN-Conflict-v0",
+        "config": dict(config),
+        "args": {"env": "CADQN-Conflict-v0", "seed": 123},
+        "command": "python -m rl_zoo3.train --algo dqn --seed 123",
+    }
+    assert prov["seed"] == 123
+
+
+def test_zoo_yaml_is_read_without_constructing_objects(checkpoint, tmp_path):
+    marker = tmp_path / "pwned"
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "args.yml").write_text(f"!!python/object/apply:pathlib.Path.touch [!!python/object/apply:pathlib.Path ['{marker}']]\n")
+    zip_path = tmp_path / "model.zip"
+    zip_path.write_bytes(checkpoint.read_bytes())
+    export_checkpoint(zip_path, tmp_path / "policy")
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npz", ".onnx"])
+def test_a_policy_suffix_on_the_output_is_dropped(checkpoint, tmp_path, suffix):
+    written = export_checkpoint(checkpoint, tmp_path / f"sub/pol-1{suffix}")
+    assert (written.header, written.weights, written.onnx) == (tmp_path / "sub/pol-1.json", tmp_path / "sub/pol-1.npz", None)
+    assert load(written.header).game == "conflict"
+
+
+def test_a_checkpoint_of_another_policy_is_refused_in_one_line(tmp_path):
+    path = tmp_path / "cartpole.zip"
+    DQN("MlpPolicy", "CartPole-v1", buffer_size=100).save(path)
+    with pytest.raises(ValueError, match=r"^\S+cartpole.zip: checkpoint policy is DQNPolicy, not a CA-DQN policy$"):
+        export_checkpoint(path, tmp_path / "policy")
+
+
+def test_a_file_that_is_not_a_checkpoint_is_refused(tmp_path):
+    path = tmp_path / "junk.zip"
+    path.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="junk.zip is not a loadable SB3 DQN checkpoint"):
+        export_checkpoint(path, tmp_path / "policy")
+    with pytest.raises(ValueError, match="checkpoint not found"):
+        export_checkpoint(tmp_path / "absent.zip", tmp_path / "policy")
+
+
+def test_an_export_that_would_disagree_with_torch_writes_nothing(checkpoint, tmp_path, monkeypatch):
+    monkeypatch.setattr(policy_export, "torch_output", lambda body, x: np.zeros((len(x), 5), np.float32) + 1)
+    with pytest.raises(ValueError, match="the numpy policy differs from the torch network"):
+        export_checkpoint(checkpoint, tmp_path / "out" / "policy")
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_re_export_replaces_the_files_and_leaves_no_temporary_files(checkpoint, tmp_path):
+    first = export_checkpoint(checkpoint, tmp_path / "policy")
+    first.weights.write_bytes(b"stale")
+    export_checkpoint(checkpoint, tmp_path / "policy")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.json", "policy.npz"]
+    assert load(first.header).input_size == 17
+
+
+def test_write_atomically_removes_its_temporary_files_when_a_rename_fails(tmp_path):
+    target = tmp_path / "taken"
+    target.mkdir()
+    (target / "inside").write_text("a directory cannot be replaced by a file")
+    with pytest.raises(OSError):
+        policy_export.write_atomically({tmp_path / "a.npz": b"1", target: b"2"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz", "taken"]
+
+
+# -- the command ---------------------------------------------------------------------
+
+
+def test_cadqn_export_help_explains_every_option_with_its_default(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["export", "--help"])
+    assert done.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for option in ("checkpoint", "-o OUTPUT, --output OUTPUT", "--onnx"):
+        assert option in text
+    assert "(default: 'policy' beside the checkpoint" in text and "(default: off)" in text
+
+
+def test_cadqn_export_writes_policy_beside_the_checkpoint_by_default(checkpoint, tmp_path, capsys):
+    zip_path = tmp_path / "model.zip"
+    zip_path.write_bytes(checkpoint.read_bytes())
+    assert main(["export", str(zip_path)]) == 0
+    assert capsys.readouterr().out.split() == ["wrote", str(tmp_path / "policy.json"), "wrote", str(tmp_path / "policy.npz")]
+    assert load(tmp_path / "policy.json").obs_mode == "extended"
+
+
+def test_cadqn_export_into_an_existing_folder_writes_folder_policy(checkpoint, tmp_path):
+    assert main(["export", str(checkpoint), "-o", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.json", "policy.npz"]
+
+
+@pytest.mark.parametrize(
+    "name, content, message",
+    [
+        ("absent.zip", None, "checkpoint not found"),
+        ("model.pt", b"x", "CHECKPOINT must be an SB3 .zip checkpoint, got"),
+        ("junk.zip", b"x", "is not a loadable SB3 DQN checkpoint"),
+    ],
+)
+def test_cadqn_export_bad_input_is_one_line_and_exit_2(tmp_path, capsys, name, content, message):
+    path = tmp_path / name
+    if content is not None:
+        path.write_bytes(content)
+    assert main(["export", str(path), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cadqn export: error: ") and message in err and err.count("\n") == 1
+    assert not (tmp_path / "out.json").exists()
