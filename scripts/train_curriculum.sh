@@ -27,11 +27,14 @@ best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
 zoo conflict_free --env "$FREE"
 for mode in paper extended; do
-  zoo "${mode}_2" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:2 "obs_mode:'$mode'"
+  extra=()  # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
+  if [ "$mode" = paper ]; then extra=(--hyperparams "replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"); fi
+  zoo "${mode}_2" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:2 "obs_mode:'$mode'" \
+    "${extra[@]}"
   zoo "${mode}_3" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:3 "obs_mode:'$mode'" \
-    -i "$(best "${mode}_2" "$CONFLICT")"
+    "${extra[@]}" -i "$(best "${mode}_2" "$CONFLICT")"
   zoo "${mode}_mixed" --env "$CONFLICT" -n 200000 --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" \
-    -i "$(best "${mode}_3" "$CONFLICT")"
+    "${extra[@]}" -i "$(best "${mode}_3" "$CONFLICT")"
 done
 
 "$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out cadqn_sb3/pretrained --seed "$SEED"

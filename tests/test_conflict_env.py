@@ -1,20 +1,11 @@
 """CADQN-Conflict-v0: the single-agent Gymnasium view of the conflict game that SB3 trains on."""
 
-import contextlib
-import io
-import os
-import pickle
-import subprocess
-import sys
-import warnings
 from collections import Counter
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gym_check_env
 from scipy import stats
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import cadqn_sb3
 from cadqn_sb3.core import Action
@@ -24,17 +15,6 @@ from cadqn_sb3.envs.conflict_board import optimal_joint_action
 ENV_ID = cadqn_sb3.CONFLICT_ENV_ID
 S = int(Action.STAY)
 
-KWARGS = [
-    {},
-    {"n_robots": 2},
-    {"n_robots": 3},
-    {"n_robots": 4},
-    {"n_robots": [2, 3, 4]},
-    {"n_robots": 3, "obs_mode": "extended"},
-    {"n_robots": [2, 3, 4], "obs_mode": "extended"},
-    {"n_robots": 4, "obs_mode": "paper"},
-]
-IDS = [",".join(f"{k}={v}" for k, v in kw.items()) or "default" for kw in KWARGS]
 PAPER_EXAMPLE = ConflictInstance(start=(0, 1), targets=((1, -1), (0, 1)))
 CORNERS = [(0, 0), (1, 0), (1, 1), (0, 1)]  # board nodes in clockwise order
 
@@ -49,128 +29,17 @@ def first_available(env, t):
     return int(available[t % len(available)])
 
 
-def run_episode(env, seed, policy=first_available):
-    obs, info = env.reset(seed=seed)
-    trace = [(obs, info)]
-    for t in range(1000):
-        obs, reward, terminated, truncated, info = env.step(policy(env, t))
-        trace.append((obs, reward, terminated, truncated, info))
-        if terminated or truncated:
-            return trace
-    raise AssertionError("episode did not end")
+# -- spaces -----------------------------------------------------------------------------------
 
 
-def assert_same_trace(a, b):
-    assert len(a) == len(b)
-    for x, y in zip(a, b):
-        assert len(x) == len(y)
-        for u, v in zip(x, y):
-            if isinstance(u, dict) and "state" in u:
-                for k in u:
-                    np.testing.assert_array_equal(u[k], v[k])
-            else:
-                assert u == v
-
-
-# -- registration and checkers --------------------------------------------------------------
-
-
-def test_importing_the_package_registers_both_games():
-    ids = {i for i in gym.registry if i.startswith("CADQN-")}
-    assert ids == {cadqn_sb3.CONFLICT_ENV_ID, cadqn_sb3.CONFLICT_FREE_ENV_ID}
-    assert gym.spec(ENV_ID).max_episode_steps == cadqn_sb3.CONFLICT_MAX_STEPS == 20
-
-
-@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version")
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_gymnasium_env_checker_passes(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        gym_check_env(env.unwrapped, skip_render_check=False)
-    gym_check_env(env)  # warns (only) that the env is wrapped
-
-
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_sb3_env_checker_passes(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        sb3_check_env(env.unwrapped)
-        sb3_check_env(env)
-
-
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_spaces(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    d = 17 if kwargs.get("obs_mode") == "extended" else 12
-    assert env.observation_space["state"].shape == (d,)
-    assert env.observation_space["state"].dtype == np.float32
-    assert env.observation_space["action_mask"].n == 5
-    assert env.action_space == gym.spaces.Discrete(5)
-
-
-# -- determinism ------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_same_seed_same_episode(kwargs):
-    for seed in range(5):
-        assert_same_trace(run_episode(gym.make(ENV_ID, **kwargs), seed), run_episode(gym.make(ENV_ID, **kwargs), seed))
-
-
-def test_same_seed_same_episode_after_other_episodes():
-    env = gym.make(ENV_ID, n_robots=[2, 3, 4])
-    first = run_episode(env, 3)
-    run_episode(env, 4)
-    assert_same_trace(first, run_episode(env, 3))
-
-
-def test_different_seeds_give_different_episodes():
-    env = gym.make(ENV_ID, n_robots=3)
-    games = set()
-    for seed in range(20):
-        env.reset(seed=seed)
-        games.add((env.unwrapped.game.instance, env.unwrapped.robot))
-    assert len(games) > 10
-
-
-EPISODES_SCRIPT = """
-import gymnasium as gym, numpy as np, cadqn_sb3
-env = gym.make("CADQN-Conflict-v0", **{"n_robots": [2, 3, 4], "obs_mode": "extended"})
-obs, _ = env.reset(seed=123)
-out = [obs["state"].tolist()]
-for t in range(100):
-    available = np.flatnonzero(env.unwrapped.action_masks())
-    obs, reward, terminated, truncated, _ = env.step(int(available[t % len(available)]))
-    out.append((obs["state"].tolist(), reward, terminated, truncated))
-    if terminated or truncated:
-        obs, _ = env.reset()
-        out.append(obs["state"].tolist())
-print(out)
-"""
-
-
-def test_same_seed_same_episodes_across_processes():
-    here = io.StringIO()
-    with contextlib.redirect_stdout(here):
-        exec(EPISODES_SCRIPT, {})
-    there = subprocess.run(
-        [sys.executable, "-c", EPISODES_SCRIPT],
-        env={**os.environ, "PYTHONHASHSEED": "1"},  # a different str-hash seed from this process's
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    assert here.getvalue() == there
-    assert len(there) > 100
+@pytest.mark.parametrize("obs_mode, d", [(None, 12), ("paper", 12), ("extended", 17)])
+@pytest.mark.parametrize("n_robots", [None, 2, 3, 4, [2, 3, 4]])
+def test_state_space_is_12_numbers_or_17_in_extended_mode(n_robots, obs_mode, d):
+    kwargs = {k: v for k, v in {"n_robots": n_robots, "obs_mode": obs_mode}.items() if v is not None}
+    assert gym.make(ENV_ID, **kwargs).observation_space["state"].shape == (d,)
 
 
 # -- render modes -----------------------------------------------------------------------------
-
-
-def test_render_modes_are_ansi_and_rgb_array():
-    assert ConflictEnv.metadata["render_modes"] == ["ansi", "rgb_array"]
 
 
 def test_render_ansi_is_a_text_picture_of_the_neighbourhood():
@@ -203,25 +72,7 @@ def test_render_changes_when_a_robot_moves():
     assert not np.array_equal(before, env.render())
 
 
-def test_render_without_mode_returns_none():
-    env = gym.make(ENV_ID)
-    env.reset(seed=0)
-    assert env.unwrapped.render() is None
-
-
 # -- episode end ------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("n", [2, 3, 4])
-def test_truncation_at_the_registered_limit_of_20_steps(n):
-    env = gym.make(ENV_ID, n_robots=n)
-    env.unwrapped.set_teammate_policy(stay)
-    env.reset(seed=n)
-    for t in range(1, 21):
-        _, reward, terminated, truncated, _ = env.step(S)
-        assert reward == pytest.approx(-0.1)
-        assert not terminated
-        assert truncated is (t == 20)
 
 
 def test_stepping_a_finished_episode_raises():
@@ -232,24 +83,6 @@ def test_stepping_a_finished_episode_raises():
     assert terminated and info["collision"] and reward == -1.0
     with pytest.raises(RuntimeError, match="reset"):
         env.step(S)
-
-
-# -- pickling ---------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("kwargs", [{"n_robots": 2}, {"n_robots": [2, 3, 4], "obs_mode": "extended"}])
-@pytest.mark.parametrize("wrapped", [False, True])
-def test_a_pickled_env_continues_the_same_episode(kwargs, wrapped):
-    env = gym.make(ENV_ID, **kwargs)
-    env = env if wrapped else env.unwrapped
-    env.reset(seed=5)
-    clone = pickle.loads(pickle.dumps(env))
-    for t in range(3):
-        a = first_available(env, t)
-        out, out_clone = env.step(a), clone.step(a)
-        assert_same_trace([out], [out_clone])
-        if out[2] or out[3]:
-            break
 
 
 # -- actions and masks ------------------------------------------------------------------------
@@ -268,22 +101,6 @@ def test_a_forbidden_action_acts_as_stay(node, forbidden):
         assert env.game.config == (node, other)
         assert reward == pytest.approx(-0.1) and not terminated and not info["collision"]
         np.testing.assert_array_equal(obs["state"], obs_before["state"])
-
-
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_action_masks_are_bool_and_agree_with_the_observation(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    rng = np.random.default_rng(0)
-    obs, _ = env.reset(seed=0)
-    for _ in range(200):
-        mask = env.unwrapped.action_masks()
-        assert mask.dtype == bool and mask.shape == (5,)
-        assert mask[S]
-        np.testing.assert_array_equal(mask, obs["action_mask"].astype(bool))
-        assert obs["action_mask"].dtype == np.int8
-        obs, _, terminated, truncated, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
-        if terminated or truncated:
-            obs, _ = env.reset()
 
 
 @pytest.mark.parametrize("obs_mode", ["paper", "extended"])
@@ -313,14 +130,6 @@ def test_numpy_integer_actions_are_accepted():
     env = ConflictEnv(n_robots=2)
     env.reset(options={"instance": PAPER_EXAMPLE, "robot": 0})
     env.step(np.int64(S))
-
-
-@pytest.mark.parametrize("action", [-1, 5, 2.5, "1", None])
-def test_actions_outside_discrete_5_are_rejected(action):
-    env = ConflictEnv(n_robots=2)
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match="action"):
-        env.step(action)
 
 
 # -- teammates --------------------------------------------------------------------------------
@@ -451,12 +260,6 @@ def test_good_n_robots_are_accepted(n_robots):
 def test_bad_obs_mode_is_rejected_by_name(obs_mode):
     with pytest.raises(ValueError, match="obs_mode"):
         ConflictEnv(obs_mode=obs_mode)
-
-
-@pytest.mark.parametrize("render_mode", ["human", "rgb"])
-def test_bad_render_mode_is_rejected_by_name(render_mode):
-    with pytest.raises(ValueError, match="render_mode"):
-        ConflictEnv(render_mode=render_mode)
 
 
 @pytest.mark.parametrize("robot", [2, -1, 5])

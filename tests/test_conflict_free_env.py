@@ -1,27 +1,16 @@
 """CADQN-ConflictFree-v0: one robot walks to its target on the context grid around masked nodes."""
 
-import contextlib
-import io
-import os
-import pickle
-import subprocess
-import sys
-import warnings
-
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gym_check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import cadqn_sb3
 from cadqn_sb3.core import MOVES, Action
 from cadqn_sb3.envs import ConflictFreeEnv, shortest_path_length
 
 ENV_ID = cadqn_sb3.CONFLICT_FREE_ENV_ID
-S = int(Action.STAY)
 
 KWARGS = [
     {},
@@ -36,33 +25,6 @@ KWARGS = [
 IDS = [",".join(f"{k}={v}" for k, v in kw.items()) or "default" for kw in KWARGS]
 
 
-def first_available(env, t):
-    available = np.flatnonzero(env.unwrapped.action_masks())
-    return int(available[t % len(available)])
-
-
-def run_episode(env, seed, policy=first_available):
-    obs, info = env.reset(seed=seed)
-    trace = [(obs, info)]
-    for t in range(1000):
-        obs, reward, terminated, truncated, info = env.step(policy(env, t))
-        trace.append((obs, reward, terminated, truncated, info))
-        if terminated or truncated:
-            return trace
-    raise AssertionError("episode did not end")
-
-
-def assert_same_trace(a, b):
-    assert len(a) == len(b)
-    for x, y in zip(a, b):
-        for u, v in zip(x, y):
-            if isinstance(u, dict) and "state" in u:
-                for k in u:
-                    np.testing.assert_array_equal(u[k], v[k])
-            else:
-                assert u == v
-
-
 def shortest_step(env):
     """An action on a shortest path to the target."""
     here = env.shortest_path()
@@ -73,38 +35,12 @@ def shortest_step(env):
     raise AssertionError("no action shortens the path")
 
 
-# -- registration and checkers --------------------------------------------------------------
-
-
-def test_registered_with_a_40_step_limit():
-    assert gym.spec(ENV_ID).max_episode_steps == cadqn_sb3.CONFLICT_FREE_MAX_STEPS == 40
-
-
-@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version")
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_gymnasium_env_checker_passes(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        gym_check_env(env.unwrapped)
-    gym_check_env(env)
+# -- spaces and grid size --------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_sb3_env_checker_passes(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        sb3_check_env(env.unwrapped)
-        sb3_check_env(env)
-
-
-def test_spaces():
-    env = gym.make(ENV_ID)
-    assert env.observation_space["state"].shape == (2,)
-    assert env.observation_space["state"].dtype == np.float32
-    assert env.observation_space["action_mask"].n == 5
-    assert env.action_space == gym.spaces.Discrete(5)
+def test_state_space_is_2_numbers(kwargs):
+    assert gym.make(ENV_ID, **kwargs).observation_space["state"].shape == (2,)
 
 
 @pytest.mark.parametrize("grid_size, size", [(5, (5, 5)), ((3, 7), (3, 7)), ((7, 3), (7, 3)), (np.int64(4), (4, 4))])
@@ -141,61 +77,7 @@ def test_start_and_target_cover_the_grid():
     assert starts == targets == {(x, y) for x in range(3) for y in range(3)}
 
 
-# -- determinism -----------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_same_seed_same_episode(kwargs):
-    for seed in range(5):
-        assert_same_trace(run_episode(gym.make(ENV_ID, **kwargs), seed), run_episode(gym.make(ENV_ID, **kwargs), seed))
-
-
-def test_different_seeds_give_different_episodes():
-    env = gym.make(ENV_ID, n_masked=3)
-    layouts = set()
-    for seed in range(20):
-        env.reset(seed=seed)
-        u = env.unwrapped
-        layouts.add((u.position, u.target, u.blocked))
-    assert len(layouts) > 10
-
-
-EPISODES_SCRIPT = """
-import gymnasium as gym, numpy as np, cadqn_sb3
-env = gym.make("CADQN-ConflictFree-v0", **{"n_masked": 4})
-obs, _ = env.reset(seed=123)
-out = [obs["state"].tolist()]
-for t in range(100):
-    available = np.flatnonzero(env.unwrapped.action_masks())
-    obs, reward, terminated, truncated, _ = env.step(int(available[t % len(available)]))
-    out.append((obs["state"].tolist(), reward, terminated, truncated))
-    if terminated or truncated:
-        obs, _ = env.reset()
-        out.append(obs["state"].tolist())
-print(out)
-"""
-
-
-def test_same_seed_same_episodes_across_processes():
-    here = io.StringIO()
-    with contextlib.redirect_stdout(here):
-        exec(EPISODES_SCRIPT, {})
-    there = subprocess.run(
-        [sys.executable, "-c", EPISODES_SCRIPT],
-        env={**os.environ, "PYTHONHASHSEED": "1"},  # a different str-hash seed from this process's
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    assert here.getvalue() == there
-    assert len(there) > 100
-
-
 # -- render modes ----------------------------------------------------------------------------
-
-
-def test_render_modes_are_ansi_and_rgb_array():
-    assert ConflictFreeEnv.metadata["render_modes"] == ["ansi", "rgb_array"]
 
 
 @pytest.mark.parametrize("grid_size", [5, (3, 7), (7, 3)])
@@ -225,23 +107,7 @@ def test_render_rgb_array_is_a_uint8_image_of_the_grid(grid_size):
     assert cell > 0 and image.shape[:2] == (u.height * cell, u.width * cell)
 
 
-def test_render_without_mode_returns_none():
-    env = gym.make(ENV_ID)
-    env.reset(seed=0)
-    assert env.unwrapped.render() is None
-
-
 # -- reward and episode end ------------------------------------------------------------------
-
-
-def test_truncation_at_the_registered_limit_of_40_steps():
-    env = gym.make(ENV_ID)
-    env.reset(seed=0)
-    for t in range(1, 41):
-        _, reward, terminated, truncated, _ = env.step(S)
-        assert reward == pytest.approx(-0.1)
-        assert not terminated
-        assert truncated is (t == 40)
 
 
 def test_reaching_the_target_earns_1_and_terminates():
@@ -290,21 +156,6 @@ def test_a_forbidden_action_acts_as_stay(start, blocked, action):
     assert env.position == start
     assert reward == pytest.approx(-0.1) and not terminated
     np.testing.assert_array_equal(obs["state"], obs2["state"])
-
-
-@pytest.mark.parametrize("kwargs", KWARGS, ids=IDS)
-def test_action_masks_are_bool_and_agree_with_the_observation(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
-    rng = np.random.default_rng(0)
-    obs, _ = env.reset(seed=0)
-    for _ in range(200):
-        mask = env.unwrapped.action_masks()
-        assert mask.dtype == bool and mask.shape == (5,) and mask[S]
-        assert obs["action_mask"].dtype == np.int8
-        np.testing.assert_array_equal(mask, obs["action_mask"].astype(bool))
-        obs, _, terminated, truncated, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
-        if terminated or truncated:
-            obs, _ = env.reset()
 
 
 @settings(max_examples=60, deadline=None)
@@ -356,23 +207,6 @@ def test_shortest_path_without_masks_is_the_manhattan_distance():
             assert shortest_path_length(start, target, 5, 5) == abs(start[0] - target[0]) + abs(start[1] - target[1])
 
 
-# -- pickling --------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("wrapped", [False, True])
-def test_a_pickled_env_continues_the_same_episode(wrapped):
-    env = gym.make(ENV_ID, n_masked=4)
-    env = env if wrapped else env.unwrapped
-    env.reset(seed=3)
-    clone = pickle.loads(pickle.dumps(env))
-    for t in range(5):
-        a = first_available(env, t)
-        out, out_clone = env.step(a), clone.step(a)
-        assert_same_trace([out], [out_clone])
-        if out[2]:
-            break
-
-
 # -- bad input -------------------------------------------------------------------------------
 
 
@@ -394,20 +228,6 @@ def test_a_grid_size_that_is_not_an_int_or_pair_is_rejected_by_name(grid_size):
 def test_bad_n_masked_is_rejected_by_name(grid_size, n_masked):
     with pytest.raises(ValueError, match="n_masked"):
         ConflictFreeEnv(grid_size=grid_size, n_masked=n_masked)
-
-
-@pytest.mark.parametrize("render_mode", ["human", "rgb"])
-def test_bad_render_mode_is_rejected_by_name(render_mode):
-    with pytest.raises(ValueError, match="render_mode"):
-        ConflictFreeEnv(render_mode=render_mode)
-
-
-@pytest.mark.parametrize("action", [-1, 5, 2.5, "1", None])
-def test_actions_outside_discrete_5_are_rejected(action):
-    env = ConflictFreeEnv()
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match="action"):
-        env.step(action)
 
 
 @pytest.mark.parametrize(

@@ -197,3 +197,14 @@ def test_n_steps_must_be_positive():
     env = gym.make("CADQN-Conflict-v0")
     with pytest.raises(ValueError, match="n_steps"):
         MaskedDictReplayBuffer(8, env.observation_space, env.action_space, n_steps=0)
+
+
+def test_self_play_gives_eval_envs_greedy_live_teammates():
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.env_util import make_vec_env
+
+    eval_env = make_vec_env("CADQN-Conflict-v0", n_envs=1, env_kwargs={"n_robots": 3})
+    model = DQN(ConflictPolicy, gym.make("CADQN-Conflict-v0", n_robots=3), learning_starts=0, seed=0)
+    model.learn(30, callback=[SelfPlayCallback(), EvalCallback(eval_env, eval_freq=10, n_eval_episodes=2)])
+    teammates = eval_env.envs[0].unwrapped.teammate_policy
+    assert isinstance(teammates, LiveNetworkTeammates) and teammates.model is model and not teammates.explore

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cadqn_sb3.training import TAGS
@@ -28,43 +29,53 @@ def cadqn(*args, cwd):
 
 @pytest.fixture(scope="module")
 def curriculum(tmp_path_factory):
-    """Stage 1 (2 robots) and a continued stage 2 (3 robots, -i), a few hundred steps each."""
+    """The paper-mode curriculum as scripts/train_curriculum.sh runs it, 400 steps a stage:
+    2 robots, 3 robots (-i), 2-4 robots (-i), in logs/curriculum/paper_{2,3,mixed}."""
     work = tmp_path_factory.mktemp("zoo")
     common = ["--env", ENV, "-conf", CONF, "-n", "400", "--eval-freq", "200", "--eval-episodes", "10",
-              "--seed", "3", "--hyperparams", "learning_starts:50"]
-    zoo("train", *common, "-f", "stage1", "--tensorboard-log", "tb", "--env-kwargs", "n_robots:2", cwd=work)
-    best = work / "stage1" / "dqn" / f"{ENV}_1" / "best_model.zip"
-    zoo("train", *common, "-f", "stage2", "--env-kwargs", "n_robots:3", "obs_mode:'paper'", "-i", str(best), cwd=work)
+              "--seed", "3", "--hyperparams", "learning_starts:50", "replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"]
+    previous = []
+    for stage, robots in (("paper_2", "2"), ("paper_3", "3"), ("paper_mixed", "[2,3,4]")):
+        zoo("train", *common, "-f", f"logs/{stage}", "--tensorboard-log", "tb",
+            "--env-kwargs", f"n_robots:{robots}", "obs_mode:'paper'", *previous, cwd=work)
+        previous = ["-i", str(work / "logs" / stage / "dqn" / f"{ENV}_1" / "best_model.zip")]
     return work
 
 
+def run_dir(work, stage="paper_3"):
+    return work / "logs" / stage / "dqn" / f"{ENV}_1"
+
+
 def test_zoo_train_writes_checkpoints_and_config(curriculum):
-    run = curriculum / "stage1" / "dqn" / f"{ENV}_1"
+    run = run_dir(curriculum, "paper_2")
     assert (run / f"{ENV}.zip").exists() and (run / "best_model.zip").exists()
     assert "SelfPlayCallback" in (run / ENV / "config.yml").read_text()
 
 
 def test_zoo_train_logs_the_documented_tensorboard_tags(curriculum):
-    (events,) = (curriculum / "tb" / ENV).glob("DQN_*")
+    events = sorted((curriculum / "tb" / ENV).glob("DQN_*"))[0]
     acc = EventAccumulator(str(events))
     acc.Reload()
     assert set(TAGS.values()) <= set(acc.Tags()["scalars"])
 
 
 def test_zoo_continues_a_stage_with_minus_i(curriculum):
-    run = curriculum / "stage2" / "dqn" / f"{ENV}_1"
-    assert (run / "best_model.zip").exists()
-    assert "n_robots: 3" in (run / ENV / "config.yml").read_text() or "n_robots" in (run / ENV / "args.yml").read_text()
+    for stage, robots in (("paper_3", 3), ("paper_mixed", [2, 3, 4])):
+        run = run_dir(curriculum, stage)
+        assert (run / "best_model.zip").exists()
+        args = yaml.load((run / ENV / "args.yml").read_text(), Loader=yaml.UnsafeLoader)
+        assert args["env_kwargs"]["n_robots"] == robots
+        assert args["trained_agent"].endswith("best_model.zip")
 
 
 def test_zoo_enjoy_runs_without_rendering(curriculum):
-    out = zoo("enjoy", "--env", ENV, "-f", "stage2", "--exp-id", "1", "--load-best", "--no-render", "-n", "60",
+    out = zoo("enjoy", "--env", ENV, "-f", "logs/paper_3", "--exp-id", "1", "--load-best", "--no-render", "-n", "60",
               "--env-kwargs", "n_robots:3", cwd=curriculum)
     assert "Atari" not in out  # it ran the CA-DQN env to the end
 
 
 def test_cadqn_evaluate_reports_a_table_and_json(curriculum):
-    best = curriculum / "stage2" / "dqn" / f"{ENV}_1" / "best_model.zip"
+    best = run_dir(curriculum) / "best_model.zip"
     out = cadqn("evaluate", str(best), "--episodes", "30", "--json", "r.json", cwd=curriculum)
     assert out.returncode == 0, out.stderr
     assert "collision-free" in out.stdout
@@ -87,12 +98,29 @@ def test_cadqn_evaluate_reports_a_table_and_json(curriculum):
     ],
 )
 def test_cadqn_evaluate_bad_input_is_one_line(curriculum, args, words):
-    best = str(curriculum / "stage2" / "dqn" / f"{ENV}_1" / "best_model.zip")
+    best = str(run_dir(curriculum) / "best_model.zip")
     args = [best if a == "BEST" else a for a in args]
     if args == ["args.yml"]:
-        args = [str(curriculum / "stage2" / "dqn" / f"{ENV}_1" / ENV / "args.yml")]
+        args = [str(run_dir(curriculum) / ENV / "args.yml")]
     out = cadqn("evaluate", *args, cwd=curriculum)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_packaging_writes_every_shipped_file(curriculum):
+    out = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.training.pretrained", "--logs", "logs", "--out", "pretrained",
+         "--only", "conflict_paper", "--episodes", "20"],
+        cwd=curriculum, capture_output=True, text=True, timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    folder = curriculum / "pretrained" / "conflict_paper"
+    expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
+                "policy.json", "policy.npz", "policy.onnx", "provenance.json"}
+    assert expected <= {p.name for p in folder.iterdir()}
+    report = json.loads((folder / "evaluation.json").read_text())
+    assert [s["episodes"] for s in report["scores"]] == [20, 20, 20]
+    provenance = json.loads((folder / "provenance.json").read_text())
+    assert [s["stage"] for s in provenance["stages"]] == ["paper_2", "paper_3", "paper_mixed"]

@@ -20,16 +20,28 @@ CADQN-ConflictFree-v0:
   callback:
     - cadqn_sb3.training.EpisodeMetricsCallback
 
-# Stage 1 of the paper's curriculum: 2 robots.
+# The conflict policy. One entry serves every curriculum stage; scripts/train_curriculum.sh
+# sets n_robots (2, then 3, then [2, 3, 4]) and obs_mode per stage with --env-kwargs, the
+# stage budget with -n (40k, 40k, 200k) and continues each stage from the last with -i.
+# Tuned on this 2-core machine (seed 0, 2,000 instances per count, greedy self-play):
+#  - gamma 0.9: with -0.1 a step, staying until the 20-step limit is worth about -1, the
+#    same as a collision, so neither looks like an escape (0.8 measured worse);
+#  - extended mode: one-step TD (below) reached 100 % solved for 2-4 robots after the
+#    curriculum; 20-step returns were better in stage 1 but worse after stage 3;
+#  - paper mode: the script adds replay_buffer_kwargs n_steps=20 (Monte-Carlo returns
+#    within the 20-step limit): 79 % / 72 % solved for 2 / 3 robots against 70 % / 73 %
+#    with one-step TD (see docs/decisions.md on aliasing);
+#  - exploration_final_eps 0.02 and a linearly decaying learning rate for the long mixed
+#    stage, whose greedy quality otherwise oscillates; rl-zoo's EvalCallback keeps the best.
 CADQN-Conflict-v0:
-  n_timesteps: !!float 6e4
+  n_timesteps: !!float 4e4
   env_kwargs:
     n_robots: 2
     obs_mode: paper
   policy: cadqn_sb3.policies.ConflictPolicy
   policy_kwargs: "dict(net_arch=[64, 64, 64, 64])"
   replay_buffer_class: "get_class_by_name('cadqn_sb3.training.MaskedDictReplayBuffer')"
-  learning_rate: !!float 1e-3
+  learning_rate: lin_1e-3
   buffer_size: 50000
   learning_starts: 1000
   batch_size: 64
@@ -38,7 +50,7 @@ CADQN-Conflict-v0:
   train_freq: 4
   gradient_steps: 1
   exploration_fraction: 0.3
-  exploration_final_eps: 0.05
+  exploration_final_eps: 0.02
   callback:
     - cadqn_sb3.training.SelfPlayCallback
     - cadqn_sb3.training.EpisodeMetricsCallback

@@ -2,6 +2,7 @@
 
 import argparse
 import json
+from dataclasses import asdict
 import sys
 from pathlib import Path
 
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'masked':>6} {'episodes':>8} {'reached':>8} {'path/shortest':>13} {'return':>8}")
         for s in scores:
             print(f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}")
-    report["scores"] = [s.as_dict() for s in scores]
+    report["scores"] = [asdict(s) for s in scores]
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         tmp = args.json.with_suffix(args.json.suffix + ".tmp")

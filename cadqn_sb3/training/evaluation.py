@@ -8,7 +8,7 @@ states ``(k, d)`` (12 or 2 numbers), bool masks ``(k, 5)``: an SB3 model through
 """
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -37,9 +37,6 @@ class ConflictScore:
     mean_optimal_return: float
     mean_gap: float
 
-    def as_dict(self) -> dict:
-        return asdict(self)
-
 
 @dataclass
 class ConflictFreeScore:
@@ -50,9 +47,6 @@ class ConflictFreeScore:
     reached: float
     mean_path_ratio: float
     mean_return: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 def evaluate_conflict(
