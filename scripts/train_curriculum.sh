@@ -10,31 +10,36 @@
 #   LOGS=logs/curriculum SEED=0 bash scripts/train_curriculum.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# One torch thread: the networks are tiny, and on a busy 2-core machine torch's
+# intra-op threads make one gradient step 10-100x slower (measured).
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}
 PY=${PY:-.venv/bin/python}
 LOGS=${LOGS:-logs/curriculum}
 SEED=${SEED:-0}
 CONFLICT=CADQN-Conflict-v0
 FREE=CADQN-ConflictFree-v0
 
-zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder
+zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $HP: extra --hyperparams
   local name=$1; shift
   rm -rf "$LOGS/$name"
+  # shellcheck disable=SC2086  # HP is a space-separated list of key:value words
   "$PY" -m rl_zoo3.train --algo dqn --gym-packages cadqn_sb3 -conf zoo_configs/dqn.yml \
     --seed "$SEED" -f "$LOGS/$name" --tensorboard-log "$LOGS/tensorboard/$name" \
-    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 1 "$@"
+    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 1 "$@" ${HP:+--hyperparams $HP}
 }
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
-zoo conflict_free --env "$FREE"
+HP="" zoo conflict_free --env "$FREE"
 for mode in paper extended; do
-  extra=()  # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
-  if [ "$mode" = paper ]; then extra=(--hyperparams "replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"); fi
-  zoo "${mode}_2" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:2 "obs_mode:'$mode'" \
-    "${extra[@]}"
-  zoo "${mode}_3" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:3 "obs_mode:'$mode'" \
-    "${extra[@]}" -i "$(best "${mode}_2" "$CONFLICT")"
-  zoo "${mode}_mixed" --env "$CONFLICT" -n 200000 --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" \
-    "${extra[@]}" -i "$(best "${mode}_3" "$CONFLICT")"
+  # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
+  returns=""; if [ "$mode" = paper ]; then returns="replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"; fi
+  # a continued stage keeps the trained policy's greedy quality: light exploration only
+  continued="exploration_initial_eps:0.2 exploration_fraction:0.1"
+  HP="$returns" zoo "${mode}_2" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:2 "obs_mode:'$mode'"
+  HP="$returns $continued" zoo "${mode}_3" --env "$CONFLICT" -n 40000 \
+    --env-kwargs n_robots:3 "obs_mode:'$mode'" -i "$(best "${mode}_2" "$CONFLICT")"
+  HP="$returns $continued" zoo "${mode}_mixed" --env "$CONFLICT" -n 200000 \
+    --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" -i "$(best "${mode}_3" "$CONFLICT")"
 done
 
 "$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out cadqn_sb3/pretrained --seed "$SEED"

@@ -1,0 +1,31 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 64
+  - - buffer_size
+    - 20000
+  - - callback
+    - - cadqn_sb3.training.EpisodeMetricsCallback
+  - - exploration_final_eps
+    - 0.05
+  - - exploration_fraction
+    - 0.3
+  - - gamma
+    - 0.9
+  - - gradient_steps
+    - 1
+  - - learning_rate
+    - 0.001
+  - - learning_starts
+    - 500
+  - - n_timesteps
+    - 30000.0
+  - - policy
+    - cadqn_sb3.policies.ConflictFreePolicy
+  - - policy_kwargs
+    - dict(net_arch=[32, 32])
+  - - replay_buffer_class
+    - get_class_by_name('cadqn_sb3.training.MaskedDictReplayBuffer')
+  - - target_update_interval
+    - 250
+  - - train_freq
+    - 4
