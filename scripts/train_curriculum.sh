@@ -8,6 +8,7 @@
 # of 4 robots only forgets 2 and 3). Hyperparameters: zoo_configs/dqn.yml.
 #
 #   LOGS=logs/curriculum SEED=0 bash scripts/train_curriculum.sh
+#   ONLY="conflict_extended" SEED=1 LOGS=logs/seed1 OUT=logs/seed1/pretrained bash scripts/train_curriculum.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # One torch thread: the networks are tiny, and on a busy 2-core machine torch's
@@ -18,6 +19,8 @@ LOGS=${LOGS:-logs/curriculum}
 SEED=${SEED:-0}
 CONFLICT=CADQN-Conflict-v0
 FREE=CADQN-ConflictFree-v0
+ONLY=${ONLY:-conflict_free conflict_paper conflict_extended}
+wants() { [[ " $ONLY " == *" $1 "* ]]; }
 
 zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $HP: extra --hyperparams
   local name=$1; shift
@@ -29,8 +32,9 @@ zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $H
 }
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
-HP="" zoo conflict_free --env "$FREE"
+if wants conflict_free; then HP="" zoo conflict_free --env "$FREE"; fi
 for mode in paper extended; do
+  wants "conflict_$mode" || continue
   # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
   returns=""; if [ "$mode" = paper ]; then returns="replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"; fi
   # a continued stage keeps the trained policy's greedy quality: light exploration only
@@ -42,4 +46,4 @@ for mode in paper extended; do
     --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" -i "$(best "${mode}_3" "$CONFLICT")"
 done
 
-"$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out cadqn_sb3/pretrained --seed "$SEED"
+"$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out "${OUT:-cadqn_sb3/pretrained}" --seed "$SEED" --only $ONLY
