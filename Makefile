@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml $(CONSTRAINTS)
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/cadqn games --out out/demo
+	$(VENV)/bin/cadqn mission --robots 6 --targets 15 --seed 1 --png out/demo/mission.png --json out/demo/mission.json
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q $(PYTEST_ARGS)

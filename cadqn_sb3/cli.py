@@ -15,6 +15,7 @@ SUBCOMMAND_MODULES = (
     "cadqn_sb3.training.evaluate_cli",
     "cadqn_sb3.export.export_cli",
     "cadqn_sb3.envs.games_cli",
+    "cadqn_sb3.runtime.mission_cli",
 )
 
 

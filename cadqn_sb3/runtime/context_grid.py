@@ -1,0 +1,139 @@
+"""The context-aware grid (paper Sec. II-B, "Context awareness scheme").
+
+Each robot lays a ``size x size`` lattice of spacing ``d`` centred on the HALE. Grid
+coordinates are the core's: ``(x, y) = (column, row)``, top-left node the origin, y
+downwards; the world frame has y upwards, so row 0 is the lattice's top (largest world
+y). Nodes beyond the swarm boundary (the square ``|p - HALE|_inf <= swarm_radius``) or
+outside the search area are *not generated*.
+
+The grid then deforms so that every sensed object sits on a node of its own: the
+nearest free node to each object moves onto it, pairs taken in order of distance,
+ties by object id (lower id first), then by node index. An object outside the allowed
+region (swarm box and area) pulls its node only to the region's edge, so no node ever
+leaves the boundaries. With more objects than nodes the furthest ones get none.
+
+The paper stores the deformation as the gaps ``d_x`` (between neighbouring nodes of a
+row, along x) and ``d_y`` (between neighbouring nodes of a column, along y, measured
+downwards as positive); :func:`deformation_matrices` gives them for any grid.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cadqn_sb3.runtime.sensors import pairwise_distances
+
+EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """The undeformed, clipped grid of one decision instant (shared by all robots, as
+    they all sense the same HALE).
+
+    :param positions: ``(G, 2)`` world positions of the generated nodes.
+    :param cells: ``(G, 2)`` grid coordinates ``(x, y)`` of those nodes.
+    :param index: ``(size, size)`` map ``[y, x] -> node number``, -1 where not generated.
+    :param lo: lower corner of the allowed region (swarm box within the area).
+    :param hi: upper corner of the allowed region.
+    :param centre: the lattice centre (the HALE).
+    """
+
+    positions: np.ndarray
+    cells: np.ndarray
+    index: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    spacing: float
+    centre: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return self.index.shape[0]
+
+    def node(self, x: int, y: int) -> int:
+        """Node number at grid coordinates ``(x, y)``, -1 if off the grid or not generated."""
+        n = self.size
+        return int(self.index[y, x]) if 0 <= x < n and 0 <= y < n else -1
+
+
+def lattice_offsets(size: int, spacing: float) -> np.ndarray:
+    """``(size, size, 2)`` world offsets of the nodes from the centre, indexed ``[y, x]``."""
+    k = (np.arange(size) - (size - 1) / 2) * spacing
+    ox, oy = np.meshgrid(k, -k)  # row 0 on top: world y decreases with the row
+    return np.stack([ox, oy], axis=2)
+
+
+def build_lattice(
+    hale: np.ndarray, size: int, spacing: float, swarm_radius: float, area: tuple[float, float]
+) -> Lattice:
+    """The lattice centred on ``hale``, keeping only nodes inside both boundaries."""
+    pos = np.asarray(hale, dtype=float) + lattice_offsets(size, spacing)
+    lo = np.maximum(np.asarray(hale) - swarm_radius, 0.0)
+    hi = np.minimum(np.asarray(hale) + swarm_radius, np.asarray(area, dtype=float))
+    keep = np.all((pos >= lo - EPS) & (pos <= hi + EPS), axis=2)
+    index = np.full((size, size), -1, dtype=np.int64)
+    ys, xs = np.nonzero(keep)
+    index[ys, xs] = np.arange(len(ys))
+    return Lattice(pos[ys, xs], np.stack([xs, ys], axis=1), index, lo, hi, float(spacing), np.asarray(hale, dtype=float))
+
+
+def assign_nodes(lattice: Lattice, objects: np.ndarray, ids: np.ndarray, taken: np.ndarray | None = None) -> np.ndarray:
+    """Node number for each object (``-1`` if none is left), all distinct (see module doc).
+
+    :param objects: ``(K, 2)`` world positions.
+    :param ids: ``(K,)`` object ids, the tie-break priority (lower first).
+    :param taken: ``(G,)`` bool nodes already given away (e.g. to the robot itself).
+    """
+    k, g = len(objects), len(lattice.positions)
+    taken = np.zeros(g, dtype=bool) if taken is None else taken.copy()
+    free = g - int(taken.sum())
+    if k == 0 or free == 0:
+        return np.full(k, -1, dtype=np.int64)
+    dist = pairwise_distances(objects, lattice.positions)
+    dist[:, taken] = np.inf
+    nearest = np.argmin(dist, axis=1)
+    if k <= free and len(np.unique(nearest)) == k:
+        return nearest
+    # the greedy pass over (object, node) pairs by distance, then id, then node: an object
+    # loses at most k - 1 nodes to others, so its k nearest nodes are all it can get
+    width = min(k, g)
+    near = np.argsort(dist, axis=1, kind="stable")[:, :width]
+    rows = np.repeat(np.arange(k), width)
+    cols = near.ravel()
+    order = np.lexsort((cols, np.asarray(ids)[rows], dist[rows, cols]))
+    node_of = np.full(k, -1, dtype=np.int64)
+    left = min(k, free)
+    for flat in order:
+        r, c = rows[flat], cols[flat]
+        if node_of[r] < 0 and not taken[c]:
+            node_of[r] = c
+            taken[c] = True
+            left -= 1
+            if left == 0:
+                break
+    return node_of
+
+
+def deformed_positions(lattice: Lattice, objects: np.ndarray, node_of: np.ndarray) -> np.ndarray:
+    """``(G, 2)`` node positions after moving each assigned node onto its object
+    (clipped to the allowed region)."""
+    pos = lattice.positions.copy()
+    has = node_of >= 0
+    pos[node_of[has]] = np.clip(objects[has], lattice.lo, lattice.hi)
+    return pos
+
+
+def deformation_matrices(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's ``d_x`` ``(rows, cols-1)`` and ``d_y`` ``(rows-1, cols)`` for a full grid
+    of world positions ``grid[y, x]`` (row 0 on top; ``d_y`` positive downwards)."""
+    d_x = grid[:, 1:, 0] - grid[:, :-1, 0]
+    d_y = grid[:-1, :, 1] - grid[1:, :, 1]
+    return d_x, d_y
+
+
+def full_grid(lattice: Lattice, positions: np.ndarray) -> np.ndarray:
+    """``(size, size, 2)`` positions indexed ``[y, x]``; NaN at nodes not generated."""
+    out = np.full(lattice.index.shape + (2,), np.nan)
+    out[lattice.cells[:, 1], lattice.cells[:, 0]] = positions
+    return out

@@ -1,0 +1,161 @@
+"""``cadqn mission``: run one swarm mission with the exported policies and report it.
+
+Prints a summary (completion time, success, collisions, safety interventions, distance
+travelled, per-target neutralisation times); ``--json`` writes the full summary,
+``--png`` the trajectory picture, ``--gif`` an animation. Every option is checked before
+the mission runs, and every file is written to a temporary name and renamed, so a bad
+value or a failure leaves nothing half-written.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from cadqn_sb3.cli import CliError, positive_int
+from cadqn_sb3.runtime.mission import MissionConfig, MissionResult, run_mission
+from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, load_policy_pair
+from cadqn_sb3.runtime.search import SEARCH_RULES
+from cadqn_sb3.runtime.world import LAYOUTS
+
+_D = MissionConfig()
+
+
+def _fail_spec(text: str) -> tuple[int, float]:
+    """argparse type for ``ROBOT@T``: robot index and time in seconds."""
+    robot, sep, time = text.partition("@")
+    try:
+        if not sep:
+            raise ValueError
+        return int(robot), float(time)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ROBOT@T (robot index @ time in s, e.g. 2@30), got {text!r}") from None
+
+
+#: The mission options: (option, MissionConfig field, argparse keywords, help with unit).
+#: "(default: ...)" is appended from MissionConfig unless the help gives it.
+MISSION_OPTIONS = (
+    ("--robots", "n_robots", {"type": int}, "robots in the swarm"),
+    ("--targets", "n_targets", {"type": int}, "targets in the area"),
+    ("--mrt-share", "mrt_share", {"type": float}, "fraction of targets that need several robots, 0..1"),
+    ("--mrt-need", "mrt_need", {"type": int}, "visits by distinct robots an MRT needs, >= 2"),
+    ("--area", "area", {"type": float, "nargs": 2, "metavar": ("W", "H")}, "search area width and height, m (default: 90 90)"),
+    ("--layout", "layout", {"choices": LAYOUTS}, "target layout"),
+    ("--clusters", "n_clusters", {"type": int}, "clusters for --layout clustered (default: random 1..5 per mission)"),
+    ("--cluster-radius", "cluster_radius", {"type": float}, "cluster radius, m"),
+    ("--r-global", "r_global", {"type": float}, "global (target) sensor radius, m"),
+    ("--r-local", "r_local", {"type": float}, "local (neighbour) sensor radius, m"),
+    ("--swarm-radius", "swarm_radius", {"type": float}, "half side of the swarm box around the HALE, m (default: 15: a 30 x 30 m box)"),
+    ("--grid-size", "grid_size", {"type": int}, "context grid nodes per side, >= 2"),
+    ("--time-limit", "time_limit", {"type": float}, "mission time limit, s"),
+    ("--decision-period", "decision_period", {"type": float}, "decision clock period, s"),
+    ("--safety-distance", "safety_distance", {"type": float}, "robots closer than this count as a collision, m"),
+    ("--noise", "noise", {"type": float}, "target position noise std at the edge of the sensor range, m; shrinks with distance"),
+    ("--miss-prob", "miss_prob", {"type": float}, "probability a target in range is missed by one sensor reading, 0..<1"),
+    ("--search", "search", {"choices": SEARCH_RULES}, "search rule: coverage sweep, or the paper's spread-from-neighbours"),
+    ("--search-speed", "search_speed", {"type": float}, "pace at which the searching swarm advances along the coverage sweep, m/s"),
+    ("--fail", "fail", {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"}, "disable robot ROBOT (0-based) at time T s; repeatable (default: none)"),
+)
+#: MissionConfig field -> the option that sets it (to name the option in errors).
+OPTIONS = {field: option for option, field, _, _ in MISSION_OPTIONS}
+
+
+def _shown(value) -> str:
+    """A default as ``--help`` prints it."""
+    if isinstance(value, float):
+        return f"{value:.3f}" if value != round(value, 3) else f"{value:g}"
+    return str(value)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``cadqn mission``."""
+    p = sub.add_parser(
+        "mission",
+        help="run one swarm search-and-neutralise mission with the exported CA-DQN policies",
+        description=__doc__.splitlines()[0].split(": ", 1)[1],
+    )
+    for option, field, kwargs, text in MISSION_OPTIONS:
+        default = getattr(_D, field)
+        help_text = text if "(default:" in text else f"{text} (default: {_shown(default)})"
+        kwargs = {"metavar": option[2:].upper().replace("-", "_"), **kwargs} if "choices" not in kwargs else kwargs
+        p.add_argument(option, dest=field, default=[] if field == "fail" else default, help=help_text, **kwargs)
+    p.add_argument("--seed", type=int, default=0, help="mission seed: layout, starts, sensor noise (default: 0)")
+    p.add_argument(
+        "--conflict-policy", default="extended", metavar="paper|extended|PATH",
+        help="conflict policy: a shipped one (paper: 12-number input, extended: 12 numbers + mask) or an exported policy .json (default: extended)",
+    )
+    p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
+    p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the mission summary as JSON (default: none)")
+    p.add_argument("--png", type=Path, default=None, metavar="PATH", help="write the trajectory picture (default: none)")
+    p.add_argument("--gif", type=Path, default=None, metavar="PATH", help="write an animation of the mission; needs pillow (default: none)")
+    p.add_argument("--frames", type=positive_int, default=200, help="most frames in the --gif (default: 200)")
+    p.set_defaults(handler=run)
+
+
+def config_from_args(args: argparse.Namespace) -> MissionConfig:
+    """The MissionConfig the options describe; ``CliError`` naming the option if invalid."""
+    values = {field: getattr(args, field) for _, field, _, _ in MISSION_OPTIONS}
+    values["area"], values["fail"] = tuple(values["area"]), tuple(values["fail"])
+    try:
+        return MissionConfig(**values)
+    except ValueError as err:
+        raise CliError(_name_option(str(err))) from None
+
+
+def _name_option(message: str) -> str:
+    """Put the option's name in place of the config field's at the head of ``message``."""
+    field = message.split(" ", 1)[0].rstrip(":")
+    if field in OPTIONS:
+        return OPTIONS[field] + message[len(field):]
+    return message
+
+
+def _check_output(path: Path | None, option: str) -> None:
+    if path is not None and not path.parent.is_dir():
+        raise CliError(f"{option}: folder {str(path.parent)!r} does not exist")
+
+
+def summary_lines(result: MissionResult) -> list[str]:
+    """The human-readable summary of a mission."""
+    s = result.summary()
+    done = f"{s['completion_time_s']:.1f} s" if result.success else f"not completed in {result.config.time_limit:g} s"
+    times = ", ".join("-" if t is None else f"{t:.1f}" for t in s["neutralised_at_s"])
+    return [
+        f"mission: {result.config.n_robots} robots, {result.config.n_targets} targets ({result.config.n_mrt} MRT), seed {result.seed}",
+        f"success: {result.success} ({done}); neutralised {s['targets_neutralised']}/{s['n_targets']}",
+        f"collisions (pairs closer than {result.config.safety_distance:g} m): {result.collisions}; closest approach {result.min_separation:.2f} m",
+        f"safety interventions: {result.interventions} robot-steps ({result.deflections} deflections, {result.holds} holds)",
+        f"distance travelled: {s['total_distance_m']:.0f} m in all ({', '.join(f'{d:.0f}' for d in result.distance)})",
+        f"decisions: {result.decisions} ({result.conflict_decisions} in conflict scenarios); messages: {result.messages}",
+        f"neutralisation times (s, by target): {times}",
+    ]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``cadqn mission``."""
+    config = config_from_args(args)
+    for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif")):
+        _check_output(path, option)
+    if args.gif is not None:
+        try:
+            import PIL  # noqa: F401
+        except ImportError:
+            raise CliError("--gif needs pillow (pip install pillow)") from None
+    if args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
+        raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
+    policies = load_policy_pair(args.conflict_policy, args.free_policy)
+    result = run_mission(config, policies, args.seed)
+    print("\n".join(summary_lines(result)))
+    if args.json is not None:
+        tmp = args.json.with_name(args.json.name + ".part")
+        tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
+        os.replace(tmp, args.json)
+        print(f"wrote {args.json}")
+    if args.png is not None or args.gif is not None:
+        from cadqn_sb3.runtime.pictures import save_gif, save_png
+
+        if args.png is not None:
+            print(f"wrote {save_png(result, args.png)}")
+        if args.gif is not None:
+            print(f"wrote {save_gif(result, args.gif, max_frames=args.frames)}")
+    return 0

@@ -1,0 +1,76 @@
+"""The runtime safety layer: no two robots ever come closer than the safety distance,
+and robots keep moving (they slide around each other rather than wait).
+
+Rule, applied by each robot every control step from its local sensor alone: inside the
+*guard* distance ``g = safety_distance + 2 v_max dt`` of a neighbour, a robot may not
+move toward that neighbour (its step must have a non-positive component along the line
+to it). If both robots of a pair obey, their distance cannot shrink while they are
+inside ``g`` (``|r'|^2 = |r|^2 + 2 r.(d_j - d_i) + |d_j - d_i|^2`` with both dot products
+signed the right way), and from outside ``g`` one step closes at most ``2 v_max dt``; so
+the distance never drops below ``safety_distance`` -- for any motion of the other
+robot, including a failed one standing still. It needs ``g <= r_l``.
+
+To keep the swarm moving, a robot whose desired heading points at a guarded neighbour
+first *deflects*: it takes the direction nearest its desired heading (16 candidates,
+clockwise first on ties -- a keep-right rule every robot follows, so two robots meeting
+head-on pass each other) that approaches no guarded neighbour. Only if its actual
+heading, after the rate-limited turn, still approaches one does it *hold* (zero speed)
+for that step. Both count as interventions.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N_DIRECTIONS = 16
+#: Candidate offsets from the desired heading, nearest first, clockwise (negative) first.
+_OFFSETS = np.array([0.0] + [s * k * 2 * np.pi / N_DIRECTIONS for k in range(1, N_DIRECTIONS // 2 + 1) for s in (-1, 1)])[
+    :N_DIRECTIONS
+]
+
+
+def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
+    """Distance inside which a robot may not approach a neighbour, m."""
+    return safety_distance + 2.0 * v_max * dt
+
+
+@dataclass
+class SafetyLayer:
+    """Counts its interventions (``deflections``, ``holds``: robot-steps it changed)."""
+
+    guard: float
+    deflections: int = 0
+    holds: int = 0
+
+    def _guarded(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rel = positions[None, :, :] - positions[:, None, :]  # rel[i, j] = p_j - p_i
+        d2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+        near = d2 < self.guard**2
+        np.fill_diagonal(near, False)
+        return rel, near
+
+    def deflect(self, positions: np.ndarray, psi_d: np.ndarray, moving: np.ndarray) -> np.ndarray:
+        """Desired headings turned away from guarded neighbours (see module doc)."""
+        rel, near = self._guarded(positions)
+        rows = np.flatnonzero(near.any(axis=1) & moving)
+        if rows.size == 0:
+            return psi_d
+        angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
+        dirs = np.stack([np.cos(angles), np.sin(angles)], axis=2)  # (r, C, 2)
+        approach = np.einsum("rck,rjk->rcj", dirs, rel[rows]) > 0
+        feasible = ~(approach & near[rows, None, :]).any(axis=2)
+        first = np.argmax(feasible, axis=1)
+        change = feasible.any(axis=1) & (first > 0)
+        out = psi_d.copy()
+        out[rows[change]] = angles[change, first[change]]
+        self.deflections += int(change.sum())
+        return out
+
+    def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        """Speeds with every robot held whose heading approaches a guarded neighbour."""
+        rel, near = self._guarded(positions)
+        h = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        approach = (np.einsum("ijk,ik->ij", rel, h) > 0) & near
+        hold = approach.any(axis=1) & (speed > 0)
+        self.holds += int(hold.sum())
+        return np.where(hold, 0.0, speed)

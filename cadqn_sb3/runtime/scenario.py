@@ -1,0 +1,108 @@
+"""The Scenario-Identifier (paper Algorithm 1), on one robot's context grid.
+
+Grid coordinates ``(x, y)`` as in :mod:`cadqn_sb3.core` (y downwards). Regions:
+
+* **3x3 toward a node** ``t``: on each axis the three coordinates starting at the
+  robot's own and stepping toward ``t`` (centred on the robot where ``t`` is level).
+* **2x2 toward a robot** ``n``: on each axis the robot's own coordinate and the next
+  one toward ``n``; where ``n`` is level, the side toward the robot's goal, else the
+  side that lies on the grid (every node of the board must exist).
+
+Procedure (Algorithm 1): the 3x3 region toward the assigned goal; each other target in
+it gets its own 3x3 region, and a robot there is checked for conflict; otherwise the
+target is masked. Then the robots in the goal region are checked. *Conflict with a
+robot*: the 2x2 region toward the nearest such robot (Chebyshev, then id); a robot in it
+makes the scenario a conflict on that 2x2 board; otherwise the robot is masked.
+Targets met in the goal region are masked in every case (the paper's worked example
+masks ``T1`` although a robot is near it).
+"""
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+Node = tuple[int, int]
+
+
+@dataclass
+class Scenario:
+    """The SI's verdict: ``conflict`` with the 2x2 board's top-left ``origin``, or
+    conflict-free with the ``blocked`` (masked) nodes."""
+
+    conflict: bool
+    origin: Node | None = None
+    blocked: set[Node] = field(default_factory=set)
+
+
+def _sign(v: int) -> int:
+    return (v > 0) - (v < 0)
+
+
+def _span(own: int, toward: int, width: int) -> range:
+    s = _sign(toward - own)
+    return range(own - 1, own + 2) if s == 0 else range(min(own, own + (width - 1) * s), max(own, own + (width - 1) * s) + 1)
+
+
+def region3(own: Node, toward: Node) -> tuple[range, range]:
+    """The 3x3 region from ``own`` toward ``toward`` as (x range, y range)."""
+    return _span(own[0], toward[0], 3), _span(own[1], toward[1], 3)
+
+
+def _inside(node: Node, region: tuple[range, range]) -> bool:
+    return node[0] in region[0] and node[1] in region[1]
+
+
+def board_toward(own: Node, robot: Node, goal: Node, exists: Callable[[Node], bool]) -> Node | None:
+    """Top-left node of the 2x2 board toward ``robot`` (see module doc), or None if no
+    such board lies on the grid."""
+    choices = []
+    for axis in (0, 1):
+        s = _sign(robot[axis] - own[axis])
+        if s:
+            choices.append((min(own[axis], own[axis] + s),))
+        else:
+            g = _sign(goal[axis] - own[axis]) or 1
+            choices.append((min(own[axis], own[axis] + g), min(own[axis], own[axis] - g)))
+    for ox in choices[0]:
+        for oy in choices[1]:
+            if all(exists((ox + dx, oy + dy)) for dx in (0, 1) for dy in (0, 1)):
+                return ox, oy
+    return None
+
+
+def identify(
+    own: Node,
+    goal: Node,
+    other_targets: Sequence[Node],
+    robots: Sequence[Node],
+    exists: Callable[[Node], bool],
+) -> Scenario:
+    """Classify the robot at ``own`` heading for ``goal`` (see module doc).
+
+    :param other_targets: nodes of the live targets other than the assigned one.
+    :param robots: nodes of the sensed neighbours, in id order.
+    :param exists: whether a grid node was generated.
+    """
+    verdict = Scenario(conflict=False)
+    goal_region = region3(own, goal)
+
+    def conflict_with(candidates: list[int]) -> bool:
+        nearest = min(candidates, key=lambda i: (max(abs(robots[i][0] - own[0]), abs(robots[i][1] - own[1])), i))
+        origin = board_toward(own, robots[nearest], goal, exists)
+        if origin is not None and any(
+            origin[0] <= r[0] <= origin[0] + 1 and origin[1] <= r[1] <= origin[1] + 1 for r in robots
+        ):
+            verdict.conflict, verdict.origin = True, origin
+            return True
+        verdict.blocked.update(robots[i] for i in candidates)
+        return False
+
+    for t in other_targets:
+        if _inside(t, goal_region):
+            verdict.blocked.add(t)
+            near_t = [i for i, r in enumerate(robots) if _inside(r, region3(own, t))]
+            if near_t and conflict_with(near_t):
+                return verdict
+    in_goal = [i for i, r in enumerate(robots) if _inside(r, goal_region)]
+    if in_goal:
+        conflict_with(in_goal)
+    return verdict

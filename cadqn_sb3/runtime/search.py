@@ -1,0 +1,125 @@
+"""Search: where a robot heads when it has no target to neutralise.
+
+Each robot keeps its **own** memory (nothing is shared): the targets it has sensed
+(last position and need) and the HALE's track.
+
+``coverage`` rule (default):
+
+* **goal**: the remembered live target outside the swarm box nearest the HALE, if it is
+  within ``r_s + r_g`` of the HALE (the swarm must move to bring it in; inside the box
+  allocation handles it, further away the sweep will), else a point on a boustrophedon
+  sweep of the area that every robot knows in advance (:func:`sweep_path`). Where the
+  swarm is along the sweep each robot reads from its own memory of the HALE's track
+  (:class:`Sweep`); all robots sense the same HALE, so they reach the same goal without
+  a message and the swarm moves as one. (Each robot heading for the unexplored cell of
+  its own coverage map nearest the HALE instead pulled robots on opposite sides of the
+  swarm, which had explored different discs, in opposite directions: it stalled.) A
+  target missed in one sweep -- noise, missed detections, a failed robot -- is met on
+  the next.
+* **target node** (:func:`step_toward`): two nodes from the robot's own in the direction
+  from the HALE to the goal, clipped to the grid; robots at the front edge hold their
+  moving edge node. (From the robot's own position instead, the rim robots head for the
+  goal point from all sides and the formation contracts rather than moves.) While
+  searching, a robot aims where its node will be once the swarm has advanced at the
+  search pace for a decision period (:mod:`~cadqn_sb3.runtime.decision`).
+
+``spread`` rule (the paper's): the target node is the grid node furthest from the
+sensed neighbours (the paper's "select a target node away from the neighbouring
+robots"). The HALE sits at the centroid and spreading is symmetric, so this alone
+does not carry the swarm anywhere; it is kept for comparison.
+"""
+
+import math
+
+import numpy as np
+
+SEARCH_RULES = ("coverage", "spread")
+#: cos(67.5 deg): a goal direction within 67.5 deg of an axis steps along it (8-way).
+_AXIS_COS = math.cos(math.radians(67.5))
+
+
+def sweep_path(area: tuple[float, float], spacing: float, margin: float, step: float = 1.0) -> np.ndarray:
+    """``(P, 2)`` points ``step`` m apart along the closed sweep: out along ``n`` lanes
+    evenly spread from ``margin`` to ``H - margin`` (``n`` the fewest with gaps of at most
+    ``spacing``), back along the lanes halfway between them, each lane from ``margin`` to
+    ``W - margin`` in alternating directions, then back to the start. The margins keep the
+    swarm box reaching the area's edges and corners."""
+    w, h = area
+    lo, hi = min(margin, h / 2), max(h - margin, h / 2)
+    n = max(1, int(np.ceil((hi - lo) / spacing - 1e-9)) + 1) if hi > lo else 1
+    out = np.linspace(lo, hi, n) if n > 1 else np.array([h / 2])
+    lanes = list(out) + list(((out[1:] + out[:-1]) / 2)[::-1])
+    x0, x1 = min(margin, w / 2), max(w - margin, w / 2)
+    corners = []
+    for k, y in enumerate(lanes):
+        xs = (x0, x1) if k % 2 == 0 else (x1, x0)
+        corners += [(xs[0], y), (xs[1], y)]
+    corners = np.array(corners + corners[:1])
+    pieces = []
+    for a, b in zip(corners[:-1], corners[1:]):
+        k = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        pieces.append(a + (b - a) * (np.arange(k) / k)[:, None])
+    return np.concatenate(pieces)
+
+
+class Sweep:
+    """A robot's memory of where the swarm is along the sweep: the furthest sweep point
+    the HALE has come nearest to (within ``radius``); the goal is ``lookahead`` m beyond.
+    If the HALE has passed nothing for ``patience`` s (the swarm cannot get close enough,
+    e.g. crowded at an edge or held off by a failed robot), the progress moves on by the
+    lookahead, so the sweep never stalls.
+
+    :param path: the sweep points (:func:`sweep_path`), 1 m apart.
+    :param radius: the HALE passes the sweep point nearest it if it is this close, m.
+    :param lookahead: how far beyond the progress the goal lies, m.
+    :param patience: how long the progress may stand still, s (default: for ever).
+    """
+
+    def __init__(self, path: np.ndarray, radius: float, lookahead: float, patience: float = math.inf):
+        self.path = path
+        self.radius = radius
+        self.lookahead = int(round(lookahead))
+        self.patience = patience
+        self.progress = 0
+        self.moved_at = 0.0
+
+    def goal(self, hale: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """Update the progress with the HALE's position at ``time`` and return the goal."""
+        # look no further than the lookahead, or the progress can cut across to a later
+        # stretch of the sweep that passes nearby, skipping the rest of a lane
+        ahead = (self.progress + np.arange(self.lookahead)) % len(self.path)
+        d = np.hypot(*(self.path[ahead] - hale).T)
+        nearest = int(np.argmin(d))
+        if d[nearest] <= self.radius and nearest > 0:  # the HALE's projection on the sweep
+            self.progress, self.moved_at = int(ahead[nearest]), time
+        elif time - self.moved_at >= self.patience:
+            self.progress, self.moved_at = int(ahead[-1]), time
+        return self.path[(self.progress + self.lookahead) % len(self.path)]
+
+
+def step_toward(own: tuple[int, int], hale: np.ndarray, goal_xy: np.ndarray, size: int | None) -> tuple[int, int]:
+    """The coverage rule's target node: two nodes from ``own`` in the direction from the
+    HALE to ``goal_xy`` (8-way, grid y downwards), clipped to the ``size x size`` grid (not
+    clipped if ``size`` is None). Every robot takes the same direction, so the swarm
+    translates instead of converging on the goal point."""
+    dx, dy = float(goal_xy[0] - hale[0]), float(goal_xy[1] - hale[1])
+    norm = math.hypot(dx, dy)
+    if norm < 1e-9:
+        return own
+    sx = (dx > 0) - (dx < 0) if abs(dx) >= _AXIS_COS * norm else 0
+    sy = (dy < 0) - (dy > 0) if abs(dy) >= _AXIS_COS * norm else 0  # grid y runs down
+    if size is None:
+        return own[0] + 2 * sx, own[1] + 2 * sy
+    return min(max(own[0] + 2 * sx, 0), size - 1), min(max(own[1] + 2 * sy, 0), size - 1)
+
+
+def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, int]) -> tuple[int, int]:
+    """The paper's rule: the node maximising the distance to the nearest sensed
+    neighbour (grid units), ties to the node nearest ``own``, then the lowest index;
+    ``own`` when no neighbour is sensed."""
+    if len(neighbour_cells) == 0:
+        return own
+    d = np.hypot(*(cells[:, None, :] - neighbour_cells[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+    own_d = np.abs(cells - np.asarray(own)).sum(axis=1)
+    best = np.lexsort((own_d, -d))[0]
+    return int(cells[best, 0]), int(cells[best, 1])

@@ -1,0 +1,86 @@
+"""What a robot senses: targets (global sensor), neighbours (local sensor), and which
+neighbours have stopped for good. Nothing here is communicated; every reading is a
+function of the true world and the robot's own position.
+
+* Global sensor, radius ``r_g``: each target within range is detected with probability
+  ``1 - miss_prob`` per reading; its position comes with isotropic Gaussian noise of
+  standard deviation ``noise * distance / r_g`` (m) -- ``noise`` at the edge of the range,
+  vanishing as the robot closes in (paper Sec. II-B); its type and remaining need
+  (0 once neutralised) are read exactly (the paper's "state of a target").
+* Local sensor, radius ``r_l``: positions of the neighbouring robots, exact, with their
+  identities (the paper breaks grid ties "by identity").
+* The HALE is sensed exactly by every robot (an upward-looking sensor).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def pairwise_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(len(a), len(b))`` Euclidean distances."""
+    d = a[:, None, :] - b[None, :, :]
+    return np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+
+
+@dataclass(frozen=True)
+class TargetReadings:
+    """One global-sensor reading per robot: ``seen (N, M)`` bool (live or neutralised),
+    noisy ``position (N, M, 2)`` (valid where seen) and the true ``distance (N, M)``."""
+
+    seen: np.ndarray
+    position: np.ndarray
+    distance: np.ndarray
+
+
+def sense_targets(
+    rng: np.random.Generator,
+    robots: np.ndarray,
+    targets: np.ndarray,
+    r_global: float,
+    noise: float,
+    miss_prob: float,
+) -> TargetReadings:
+    """Read the targets from every robot (see the module docstring for the model)."""
+    dist = pairwise_distances(robots, targets)
+    seen = dist <= r_global
+    if miss_prob > 0:
+        seen &= rng.uniform(size=seen.shape) >= miss_prob
+    sigma = noise * dist / r_global
+    noisy = targets[None, :, :] + rng.normal(size=dist.shape + (2,)) * sigma[..., None]
+    return TargetReadings(seen, noisy, dist)
+
+
+def sense_neighbours(robots: np.ndarray, r_local: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, N)`` bool neighbour mask (within ``r_local``, not oneself) and the distances."""
+    dist = pairwise_distances(robots, robots)
+    near = dist <= r_local
+    np.fill_diagonal(near, False)
+    return near, dist
+
+
+class StillnessTracker:
+    """Infers failed robots from sensing alone: a robot that an observer has watched
+    stand still (within ``tolerance`` m) for ``patience`` s is presumed failed by that
+    observer, until it is seen to move again.
+
+    Keeps, per observer and observed robot, the position where it was last seen moving
+    and when; observers see only what their sensor covers (``visible``).
+    """
+
+    def __init__(self, n_observers: int, positions: np.ndarray, patience: float, tolerance: float = 0.5):
+        self.anchor = np.broadcast_to(positions, (n_observers,) + positions.shape).copy()
+        self.moved_at = np.zeros((n_observers, len(positions)))
+        self.patience = patience
+        self.tolerance = tolerance
+
+    def update(self, time: float, positions: np.ndarray, visible: np.ndarray) -> None:
+        """Record a reading of ``positions`` by the observers where ``visible (obs, N)``."""
+        shift = self.anchor - positions[None, :, :]
+        moved = visible & (shift[..., 0] ** 2 + shift[..., 1] ** 2 > self.tolerance**2)
+        self.anchor[moved] = np.broadcast_to(positions, self.anchor.shape)[moved]
+        self.moved_at[moved] = time
+
+    def presumed_failed(self, time: float) -> np.ndarray:
+        """``(obs, N)`` bool: robots each observer presumes failed."""
+        return time - self.moved_at >= self.patience

@@ -1,0 +1,60 @@
+"""A stand-in for the exported DQN policies, for runtime tests (not a shipped default):
+a masked greedy step toward the target read from the sign state."""
+
+import numpy as np
+
+from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, FREE_STATE_SIZE, MOVES, Action
+from cadqn_sb3.runtime import DecisionPolicy, PolicyPair
+
+
+class GreedyPolicy:
+    """A masked argmax over a fixed preference, as a trained policy's Q-values rank moves:
+    a move toward the target along x, then along y, then a sidestep (a move across the
+    target direction, to go around), then STAY, then a move away. Never a masked move, and
+    in the conflict game never into a node the state shows a robot on.
+
+    Both games put ``[sign(xT - x), sign(yT - y)]`` first in the state (the conflict
+    state starts with the robot's own node); on the 2x2 board the mask tells the corner."""
+
+    obs_mode = "paper"
+
+    def __init__(self, game: str):
+        self.game = game
+        self.state_size = CONFLICT_STATE_SIZE if game == "conflict" else FREE_STATE_SIZE
+
+    def act(self, states: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        masks = masks & ~self._occupied(states, masks) if self.game == "conflict" else masks
+        toward = np.einsum("ad,kd->ka", MOVES[:4].astype(float), states[:, :2])  # (k, 4) > 0: progress
+        score = np.zeros((len(states), 5))
+        score[:, :4] = np.where(toward > 0, 3.0, np.where(toward == 0, 1.0, -1.0))
+        score[:, [Action.LEFT, Action.RIGHT]] += 0.5  # x before y
+        sidestep = (toward == 0) & (np.abs(states[:, :2]).sum(axis=1, keepdims=True) > 0)
+        score[:, :4] = np.where(toward == 0, np.where(sidestep, 1.0, -2.0), score[:, :4])
+        score[:, Action.STAY] = 0.0
+        return np.where(masks, score, -np.inf).argmax(axis=1)
+
+    @staticmethod
+    def _occupied(states: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        """``(k, 5)`` moves into a board node whose slot in the state is non-empty."""
+        out = np.zeros(masks.shape, dtype=bool)
+        for row, (state, mask) in enumerate(zip(states, masks)):
+            corner = next(c for c, xy in enumerate(CLOCKWISE) if all(
+                mask[a] == (0 <= xy[0] + MOVES[a, 0] <= 1 and 0 <= xy[1] + MOVES[a, 1] <= 1) for a in range(4)))
+            for a in np.flatnonzero(mask[:4]):
+                dest = CLOCKWISE[corner] + MOVES[a]
+                slot = (int(np.flatnonzero((CLOCKWISE == dest).all(axis=1))[0]) - corner) % 4
+                out[row, a] = bool(np.any(state[3 * slot: 3 * slot + 3]))
+        return out
+
+
+def greedy_pair() -> PolicyPair:
+    """The double for both games."""
+    return PolicyPair(GreedyPolicy("conflict"), GreedyPolicy("conflict_free"))
+
+
+def test_double_follows_the_protocol_and_the_masks():
+    policy = GreedyPolicy("conflict_free")
+    assert isinstance(policy, DecisionPolicy)
+    states = np.array([[1, 0], [1, -1], [0, 0], [-1, 1]], dtype=np.float32)
+    masks = np.array([[1, 1, 0, 1, 1], [1, 1, 0, 1, 1], [1, 1, 1, 1, 1], [0, 1, 1, 1, 1]], dtype=bool)
+    assert policy.act(states, masks).tolist() == [Action.UP, Action.UP, Action.STAY, Action.DOWN]  # sidestep, progress, stay, progress
