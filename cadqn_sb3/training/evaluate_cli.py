@@ -2,8 +2,8 @@
 
 import argparse
 import json
-from dataclasses import asdict
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 from cadqn_sb3.cli import CliError, positive_int
