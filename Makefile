@@ -18,6 +18,7 @@ $(STAMP): pyproject.toml $(CONSTRAINTS)
 install: $(STAMP)
 
 demo: $(STAMP)
+	mkdir -p out/demo
 	$(VENV)/bin/cadqn mission --robots 6 --targets 15 --seed 1 --png out/demo/mission.png --json out/demo/mission.json
 
 test: $(STAMP)
