@@ -16,6 +16,7 @@ SUBCOMMAND_MODULES = (
     "cadqn_sb3.export.export_cli",
     "cadqn_sb3.envs.games_cli",
     "cadqn_sb3.runtime.mission_cli",
+    "cadqn_sb3.studies.study_cli",
 )
 
 

@@ -5,7 +5,10 @@ the control step ``dt``, and the whole decision stack for all robots at once on 
 decision clock (every ``decision_period`` s). All randomness (target layout, start
 positions and headings, sensor noise, missed detections) comes from one
 ``numpy.random.Generator`` seeded with the mission seed, so a seed fixes the mission.
-Robots exchange no messages: ``MissionResult.messages`` is 0 by construction.
+CA-DQN robots exchange no messages: ``MissionResult.messages`` is 0 by construction.
+``planner="coalition"`` swaps the decision layer (only that) for the coalition-formation
+baseline, :mod:`cadqn_sb3.baselines.coalition`, whose robots broadcast messages; they are
+counted in ``MissionResult.messages``.
 """
 
 import math
@@ -28,6 +31,8 @@ FAIL_DETECT_TIME = 5.0
 #: How far ahead of the HALE's progress along the sweep the search goal lies, m (short,
 #: so the swarm does not cut the corners of the sweep and miss targets there).
 SWEEP_LOOKAHEAD = 10.0
+#: Decision layers: the CA-DQN stack (no messages) or the communicating coalition baseline.
+PLANNERS = ("cadqn", "coalition")
 #: The HALE passes a sweep point when it comes this close, m (close enough that the swarm
 #: box reaches the area's corners at the ends of the lanes).
 SWEEP_PASS_RADIUS = 5.0
@@ -74,6 +79,8 @@ class MissionConfig:
     :param capacity: resource units of each type a robot carries (None: unlimited).
     :param hale_speed: HALE speed cap, m/s.
     :param fail: robots disabled mid-mission, as ``(robot index, time s)`` pairs.
+    :param planner: decision layer: ``cadqn`` (default; no messages) or ``coalition`` (the
+        coalition-formation baseline, which communicates; ``policies`` are then unused).
     """
 
     n_robots: int = 6
@@ -109,6 +116,7 @@ class MissionConfig:
     capacity: int | None = None
     hale_speed: float = 20.0
     fail: tuple[tuple[int, float], ...] = ()
+    planner: str = "cadqn"
 
     def __post_init__(self) -> None:
         for name in ("n_robots", "n_targets", "mrt_need", "grid_size", "n_resource_types"):
@@ -134,6 +142,8 @@ class MissionConfig:
                 raise ValueError(f"area must be two finite lengths > 0 m, got {self.area!r}")
         if self.layout not in LAYOUTS:
             raise ValueError(f"layout must be one of {LAYOUTS}, got {self.layout!r}")
+        if self.planner not in PLANNERS:
+            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         if self.search not in SEARCH_RULES:
             raise ValueError(f"search must be one of {SEARCH_RULES}, got {self.search!r}")
         if self.layout == "clustered" and 2 * self.cluster_radius >= min(self.area):
@@ -299,7 +309,12 @@ def run_mission(config: MissionConfig, policies: PolicyPair, seed: int = 0) -> M
     hale_watch = StillnessTracker(1, robots.position, FAIL_DETECT_TIME)
     sweep = Sweep(sweep_path(cfg.area, cfg.lanes, min(cfg.swarm_radius, cfg.r_global) / 2), SWEEP_PASS_RADIUS, SWEEP_LOOKAHEAD, SWEEP_PATIENCE)
     settings = GridSettings(cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area, cfg.search, cfg.search_speed * cfg.decision_period, cfg.swarm_radius + cfg.r_global)
-    stack = DecisionStack(settings, policies, targets.kind, capacity, sweep, StillnessTracker(n, robots.position, FAIL_DETECT_TIME))
+    if cfg.planner == "coalition":
+        from cadqn_sb3.baselines.coalition import CoalitionPlanner  # the baseline builds on the runtime
+
+        stack = CoalitionPlanner(targets.kind, capacity, sweep.path, cfg.v_max)
+    else:
+        stack = DecisionStack(settings, policies, targets.kind, capacity, sweep, StillnessTracker(n, robots.position, FAIL_DETECT_TIME))
     safety = SafetyLayer(cfg.guard)
 
     every = max(1, int(round(cfg.decision_period / cfg.dt)))
@@ -366,5 +381,6 @@ def run_mission(config: MissionConfig, policies: PolicyPair, seed: int = 0) -> M
         decisions=stack.decisions,
         conflict_decisions=stack.conflict_decisions,
         trajectory=trajectory,
+        messages=stack.messages if cfg.planner == "coalition" else 0,
         failed=[int(i) for i in np.flatnonzero(~robots.alive)],
     )

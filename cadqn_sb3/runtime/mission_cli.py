@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from cadqn_sb3.cli import CliError, positive_int
-from cadqn_sb3.runtime.mission import MissionConfig, MissionResult, run_mission
+from cadqn_sb3.runtime.mission import PLANNERS, MissionConfig, MissionResult, run_mission
 from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, load_policy_pair
 from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
@@ -54,6 +54,7 @@ MISSION_OPTIONS = (
     ("--miss-prob", "miss_prob", {"type": float}, "probability a target in range is missed by one sensor reading, 0..<1"),
     ("--search", "search", {"choices": SEARCH_RULES}, "search rule: coverage sweep, or the paper's spread-from-neighbours"),
     ("--search-speed", "search_speed", {"type": float}, "pace at which the searching swarm advances along the coverage sweep, m/s"),
+    ("--planner", "planner", {"choices": PLANNERS}, "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots broadcast messages)"),
     ("--fail", "fail", {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"}, "disable robot ROBOT (0-based) at time T s; repeatable (default: none)"),
 )
 #: MissionConfig field -> the option that sets it (to name the option in errors).
@@ -99,10 +100,10 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
     try:
         return MissionConfig(**values)
     except ValueError as err:
-        raise CliError(_name_option(str(err))) from None
+        raise CliError(name_option(str(err))) from None
 
 
-def _name_option(message: str) -> str:
+def name_option(message: str) -> str:
     """Put the option's name in place of the config field's at the head of ``message``."""
     field = message.split(" ", 1)[0].rstrip(":")
     if field in OPTIONS:
@@ -121,7 +122,7 @@ def summary_lines(result: MissionResult) -> list[str]:
     done = f"{s['completion_time_s']:.1f} s" if result.success else f"not completed in {result.config.time_limit:g} s"
     times = ", ".join("-" if t is None else f"{t:.1f}" for t in s["neutralised_at_s"])
     return [
-        f"mission: {result.config.n_robots} robots, {result.config.n_targets} targets ({result.config.n_mrt} MRT), seed {result.seed}",
+        f"mission: {result.config.n_robots} robots, {result.config.n_targets} targets ({result.config.n_mrt} MRT), seed {result.seed}, planner {result.config.planner}",
         f"success: {result.success} ({done}); neutralised {s['targets_neutralised']}/{s['n_targets']}",
         f"collisions (pairs closer than {result.config.safety_distance:g} m): {result.collisions}; closest approach {result.min_separation:.2f} m",
         f"safety interventions: {result.interventions} robot-steps ({result.deflections} deflections, {result.holds} holds)",

@@ -1,0 +1,161 @@
+"""Run a study: every (setting, run) task once, over a process pool, resumable.
+
+* **Pool**: ``workers`` processes (a ``multiprocessing`` pool, forked where the platform
+  can, so a caller needs no ``__main__`` guard; spawned elsewhere, which needs a picklable
+  ``loader``); each loads its resources (the policies) once through ``loader`` and then
+  runs tasks as they come. The pool starts before the progress bar's thread, so nothing
+  but the main thread is forked.
+* **Resume**: every finished task's row is appended to ``<out>/<study>.csv`` and flushed
+  to disk at once. Started again with the same options, a study skips the tasks whose rows
+  are there; a row cut short by a kill is dropped and redone. Each row carries
+  ``config_hash``, a digest of everything the task depended on (the full mission config,
+  or the policy and batch size), so resuming with other settings (say another
+  ``--time-limit``) into the same folder is an error, not a silent mix.
+* **Determinism**: a task's seed depends only on the study seed and the run index
+  (:func:`~cadqn_sb3.studies.study.run_seed`), and when every task is done the table is
+  rewritten sorted by setting (study order) and run, so the same options give the same
+  CSV, interrupted or not, with any number of workers.
+"""
+
+import hashlib
+import multiprocessing
+import signal
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from cadqn_sb3.studies.study import Loader, Study, Task, run_seed
+from cadqn_sb3.studies.table import RowAppender, read_rows, write_table
+
+HASH_COLUMN = "config_hash"
+
+
+@dataclass(frozen=True)
+class StudyOutput:
+    """Where a study wrote its table, summary and figure, and how many tasks it found
+    done (``resumed``) and ran now (``ran``)."""
+
+    table: Path
+    summary: Path
+    figure: Path
+    resumed: int
+    ran: int
+
+
+def plan(study: Study, runs: int, study_seed: int) -> list[Task]:
+    """Every task of the study: its settings x ``runs``, setting-major."""
+    return [Task(i, s, k, run_seed(study_seed, k)) for i, s in enumerate(study.settings()) for k in range(runs)]
+
+
+def task_hash(study: Study, task: Task) -> str:
+    """A digest of what the task's result depends on, besides its seed."""
+    return hashlib.sha256(study.describe(task.setting).encode()).hexdigest()[:16]
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(study: Study, loader: Loader) -> None:
+    # Ctrl-C reaches the whole process group: the parent handles it and ends the pool
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER["study"], _WORKER["resources"] = study, loader()
+
+
+def _execute(study: Study, resources: Any, task: Task) -> dict[str, Any]:
+    """One task's table row: the key columns (study, setting, run, seed, config hash),
+    then the study's columns."""
+    row = {"study": study.name, "setting": task.label, "run": task.run, "seed": task.seed, HASH_COLUMN: task_hash(study, task)}
+    row.update(study.run(task.setting, task.seed, resources))
+    return row
+
+
+def _work(task: Task) -> dict[str, Any]:
+    return _execute(_WORKER["study"], _WORKER["resources"], task)
+
+
+def _check_resume(study: Study, tasks: list[Task], rows: list[dict[str, str]], table: Path) -> set[tuple[str, int]]:
+    """The keys of the planned tasks already done; ``ValueError`` if a finished row was
+    made with another seed or other settings."""
+    planned = {(t.label, t.run): t for t in tasks}
+    done = set()
+    for row in rows:
+        key = (row["setting"], int(row["run"]))
+        task = planned.get(key)
+        if row["study"] != study.name:
+            raise ValueError(f"--out: {table} holds study {row['study']!r}, not {study.name!r}; choose another --out")
+        if task is None:
+            continue
+        if int(row["seed"]) != task.seed:
+            raise ValueError(f"--seed: {table} was made with another study seed (run {task.run} has seed {row['seed']}, expected {task.seed}); use that --seed or another --out")
+        if row[HASH_COLUMN] != task_hash(study, task):
+            raise ValueError(f"--out: {table} holds {key[0]} run {task.run} made with other settings; use the same options or another --out")
+        done.add(key)
+    return done
+
+
+def _sorted_rows(tasks: list[Task], rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    order = {t.label: t.index for t in tasks}
+    return sorted(rows, key=lambda r: (order.get(r["setting"], len(order)), r["setting"], int(r["run"])))
+
+
+def run_study(
+    study: Study,
+    runs: int,
+    study_seed: int,
+    out: Path,
+    workers: int,
+    loader: Loader,
+    progress: bool = True,
+    on_row: Callable[[int], None] | None = None,
+) -> StudyOutput:
+    """Run (or resume) ``study`` with ``runs`` runs per setting into folder ``out``.
+
+    :param loader: loads the resources every task needs (called once in this process, to
+        fail early, and once per worker).
+    :param on_row: called with the number of rows written so far after each one
+        (e.g. a progress hook; it may raise ``KeyboardInterrupt`` to stop the study).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / f"{study.name}.csv"
+    tasks = plan(study, runs, study_seed)
+    columns, rows = read_rows(table)
+    done = _check_resume(study, tasks, rows, table)
+    todo = [t for t in tasks if (t.label, t.run) not in done]
+    resources = loader()
+    appender: RowAppender | None = None
+    written = 0
+    pool = None
+    if workers > 1 and len(todo) > 1:
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        pool = multiprocessing.get_context(method).Pool(min(workers, len(todo)), initializer=_init_worker, initargs=(study, loader))
+        results = pool.imap_unordered(_work, todo)
+    else:
+        results = (_execute(study, resources, t) for t in todo)
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress)
+    try:
+        for row in results:
+            if appender is None:
+                appender = RowAppender(table, columns or list(row))
+            appender.append(row)
+            written += 1
+            bar.update()
+            if on_row is not None:
+                on_row(written)
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+        if appender is not None:
+            appender.close()
+        bar.close()
+    columns, rows = read_rows(table)
+    rows = _sorted_rows(tasks, rows)
+    write_table(table, columns, rows)
+    planned = {(t.label, t.run) for t in tasks}
+    summary = study.summarise(study.settings(), [r for r in rows if (r["setting"], int(r["run"])) in planned])
+    summary_path = write_table(out / f"{study.name}_summary.csv", list(summary[0]) if summary else ["setting"], summary)
+    figure = study.plot(summary, out / f"{study.name}.png")
+    return StudyOutput(table, summary_path, figure, len(done), written)

@@ -1,0 +1,142 @@
+"""``cadqn study NAME``: regenerate one of the paper's studies as CSV tables and a PNG figure.
+
+Writes ``OUT/NAME.csv`` (one row per mission or batch of conflict cases: seed, settings,
+results), ``OUT/NAME_summary.csv`` (per setting: mean, std, % complete) and
+``OUT/NAME.png`` (mean +- std, like the paper's figure). Paper-size by default; ``--runs``
+shrinks it. Runs are spread over ``--workers`` processes; an interrupted study (Ctrl-C,
+kill) resumes where it stopped when the same command is run again.
+"""
+
+import argparse
+import os
+from dataclasses import replace
+from functools import partial
+from pathlib import Path
+
+from cadqn_sb3.cli import CliError, positive_int
+from cadqn_sb3.runtime.mission_cli import name_option
+from cadqn_sb3.core import CONFLICT_STATE_SIZE
+from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, DecisionPolicy, check_policy, load_policy, load_policy_pair
+from cadqn_sb3.studies.catalog import STUDIES
+from cadqn_sb3.studies.conflict_study import CASES_PER_RUN, ConflictStudy
+from cadqn_sb3.studies.mission_study import MissionStudy
+from cadqn_sb3.studies.runner import run_study
+from cadqn_sb3.studies.study import Study
+from cadqn_sb3.studies.table import read_rows
+
+#: How a worker loads the mission studies' policies (a picklable function; tests swap it).
+mission_policies = load_policy_pair
+
+
+def conflict_policies(specs: tuple[str, ...]) -> dict[str, DecisionPolicy]:
+    """The conflict policies of the collision study, by their ``--conflict-policy`` spec."""
+    out = {}
+    for spec in specs:
+        policy = load_policy(spec, CONFLICT_PRETRAINED, "--conflict-policy")
+        check_policy(policy, "conflict", CONFLICT_STATE_SIZE, "--conflict-policy")
+        out[spec] = policy
+    return out
+
+
+def _listing() -> str:
+    lines = ["studies (paper setting and result):"]
+    for s in STUDIES.values():
+        lines.append(f"  {s.name:<21} {s.paper}; default --runs {s.default_runs}")
+    lines.append(f"conflict_collisions: one run is a batch of {CASES_PER_RUN} random cases.")
+    return "\n".join(lines)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``cadqn study``."""
+    p = sub.add_parser(
+        "study",
+        help="regenerate one of the paper's studies (CSV + PNG), resumable",
+        description=__doc__.splitlines()[0].split(": ", 1)[1],
+        epilog=_listing(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("name", choices=sorted(STUDIES), metavar="NAME", help=f"the study: {', '.join(STUDIES)}")
+    p.add_argument("--runs", type=positive_int, default=None, metavar="N", help="runs per setting (default: the paper's count, listed below)")
+    p.add_argument("--robots", type=positive_int, nargs="+", default=None, metavar="N",
+                   help="swarm sizes to sweep, or the one swarm size of mrt_share / sensing_radius, or the robot counts "
+                        "(2..4) of conflict_collisions (default: the paper's: 3..15, 6, 2 3 4)")
+    p.add_argument("--seed", type=int, default=0, help="study seed; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
+    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="N", help=f"worker processes (default: {os.cpu_count() or 1}, the machine's cores)")
+    p.add_argument("--out", type=Path, default=Path("out/studies"), metavar="DIR", help="folder for the CSV tables and the PNG (default: out/studies)")
+    p.add_argument("--targets", type=positive_int, default=None, metavar="M", help="targets per mission (default: the study's, 15)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="mission time limit, s (default: the study's: 1200 at 200x200 m, 600 or 300 at 90x90 m)")
+    p.add_argument("--area", type=float, nargs=2, metavar=("W", "H"), default=None, help="search area width and height, m (default: the study's, 200 200 or 90 90)")
+    p.add_argument("--conflict-policy", default=None, metavar="paper|extended|PATH",
+                   help="conflict policy: shipped (paper, extended) or an exported .json (default: extended; conflict_collisions: both shipped)")
+    p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported .json (default: default)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a bar on stderr)")
+    p.set_defaults(handler=run)
+
+
+def _mission_study(study: MissionStudy, args: argparse.Namespace) -> MissionStudy:
+    overrides = {k: v for k, v in (("n_targets", args.targets), ("time_limit", args.time_limit)) if v is not None}
+    if args.area is not None:
+        overrides["area"] = tuple(args.area)
+    axes = dict(study.axes_values)
+    if args.robots is not None:
+        if "n_robots" in axes:
+            axes["n_robots"] = tuple(args.robots)
+        elif len(args.robots) == 1:
+            overrides["n_robots"] = args.robots[0]
+        else:
+            raise CliError(f"--robots: {study.name} runs one swarm size, got {len(args.robots)} values")
+    try:
+        study = replace(study, base=replace(study.base, **overrides), axes_values=axes)
+        for setting in study.settings():
+            study.config(setting)
+    except ValueError as err:
+        raise CliError(name_option(str(err))) from None
+    return study
+
+
+def _conflict_study(study: ConflictStudy, args: argparse.Namespace) -> ConflictStudy:
+    for option, value in (("--targets", args.targets), ("--time-limit", args.time_limit), ("--area", args.area)):
+        if value is not None:
+            raise CliError(f"{option}: {study.name} plays conflict cases on the 2x2 board, not missions; drop {option}")
+    if args.robots is not None and not set(args.robots) <= {2, 3, 4}:
+        raise CliError(f"--robots: the conflict board holds 2, 3 or 4 robots, got {' '.join(map(str, args.robots))}")
+    return replace(
+        study,
+        policies=study.policies if args.conflict_policy is None else (args.conflict_policy,),
+        robot_counts=study.robot_counts if args.robots is None else tuple(args.robots),
+    )
+
+
+def configure(args: argparse.Namespace) -> tuple[Study, partial]:
+    """The study the options describe and the loader of its policies; ``CliError`` naming
+    the option if a value is invalid."""
+    study = STUDIES[args.name]
+    if isinstance(study, ConflictStudy):
+        study = _conflict_study(study, args)
+        return study, partial(conflict_policies, study.policies)
+    if args.conflict_policy is not None and args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
+        raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
+    return _mission_study(study, args), partial(mission_policies, args.conflict_policy or "extended", args.free_policy)
+
+
+def _short(text: str) -> str:
+    """A summary value for the terminal: numbers to 4 significant digits."""
+    try:
+        return f"{float(text):.4g}"
+    except ValueError:
+        return text
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``cadqn study``."""
+    study, loader = configure(args)
+    if args.out.exists() and not args.out.is_dir():
+        raise CliError(f"--out: {str(args.out)!r} exists and is not a folder")
+    runs = args.runs or study.default_runs
+    output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress)
+    print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")
+    for row in read_rows(output.summary)[1]:
+        print("  " + ", ".join(f"{k}={_short(v)}" for k, v in row.items()))
+    for path in (output.table, output.summary, output.figure):
+        print(f"wrote {path}")
+    return 0
