@@ -33,6 +33,30 @@ def conflict_free_state(position: np.ndarray, target: np.ndarray) -> np.ndarray:
 _SLOT = ((0, 1), (3, 2))
 
 
+def _region_table(
+    positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray
+) -> tuple[np.ndarray, list[int], np.ndarray]:
+    """Each robot's target signs, its clockwise slot in the region (-1: outside), and the
+    ``(4, 3)`` node table with the lowest-indexed occupant's signs on each node."""
+    positions = np.asarray(positions)
+    rel = (positions - np.asarray(origin)).tolist()
+    signs = np.sign(np.asarray(targets) - positions).astype(np.float32)
+    slots = [_SLOT[y][x] if 0 <= x <= 1 and 0 <= y <= 1 else -1 for x, y in rel]
+    table = np.zeros((4, 3), dtype=np.float32)
+    for r in reversed(range(len(slots))):
+        if slots[r] >= 0:
+            table[slots[r], :2] = signs[r]
+    return signs, slots, table
+
+
+def _own_row(table: np.ndarray, slot: int, own_signs: np.ndarray) -> np.ndarray:
+    """The table read clockwise from ``slot``, with the robot itself on its own node."""
+    row = np.roll(table, -slot, axis=0)
+    row[0, :2] = own_signs
+    row[0, 2] = 1.0
+    return row.reshape(CONFLICT_STATE_SIZE)
+
+
 def conflict_states(
     positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray = (0, 0)
 ) -> np.ndarray:
@@ -46,21 +70,12 @@ def conflict_states(
     A node holding several robots (only after a collision) shows the robot itself on its
     own node, else the lowest-indexed occupant.
     """
-    positions = np.asarray(positions)
-    rel = (positions - np.asarray(origin)).tolist()
-    signs = np.sign(np.asarray(targets) - positions).astype(np.float32)
-    slots = [_SLOT[y][x] if 0 <= x <= 1 and 0 <= y <= 1 else -1 for x, y in rel]
-    table = np.zeros((4, 3), dtype=np.float32)
-    for r in reversed(range(len(slots))):
-        if slots[r] >= 0:
-            table[slots[r], :2] = signs[r]
-    out = np.zeros((len(slots), 4, 3), dtype=np.float32)
+    signs, slots, table = _region_table(positions, targets, origin)
+    out = np.zeros((len(slots), CONFLICT_STATE_SIZE), dtype=np.float32)
     for i, s in enumerate(slots):
         if s >= 0:
-            out[i] = np.roll(table, -s, axis=0)
-            out[i, 0, :2] = signs[i]
-            out[i, 0, 2] = 1.0
-    return out.reshape(len(slots), CONFLICT_STATE_SIZE)
+            out[i] = _own_row(table, s, signs[i])
+    return out
 
 
 def conflict_state(
@@ -69,11 +84,12 @@ def conflict_state(
     targets: np.ndarray,
     origin: tuple[int, int] | np.ndarray = (0, 0),
 ) -> np.ndarray:
-    """The 12-number conflict state of robot ``own`` (see :func:`conflict_states`).
+    """The 12-number conflict state of robot ``own`` (see :func:`conflict_states`),
+    computed for that robot only.
 
     Raises ``ValueError`` if robot ``own`` is not in the region.
     """
-    x, y = (np.asarray(positions)[own] - np.asarray(origin)).tolist()
-    if not (0 <= x <= 1 and 0 <= y <= 1):
+    signs, slots, table = _region_table(positions, targets, origin)
+    if slots[own] < 0:
         raise ValueError(f"robot {own} at {np.asarray(positions)[own].tolist()} is not in the 2x2 region at {list(origin)}")
-    return conflict_states(positions, targets, origin)[own]
+    return _own_row(table, slots[own], signs[own])
