@@ -2,9 +2,10 @@
 
 It watches every robot from above and flies toward the centroid of the robots it
 presumes operational (a robot seen standing still for the failure-detection time is
-dropped, so a failed robot does not anchor the swarm), with a first-order approach at
-rate ``gain`` and a speed cap. Every robot senses its position, and its grid is centred
-on it.
+dropped, so a failed robot does not anchor the swarm): a first-order approach at rate
+``gain``, capped at the search pace. It follows; it does not lead. Every robot senses its
+position and velocity, and its grid is centred on it, so the swarm moves where its robots
+take the centroid, at most at the search pace.
 """
 
 import numpy as np
@@ -14,12 +15,13 @@ class Hale:
     """The virtual robot at the swarm centroid.
 
     :param position: start position (m), normally the robots' centroid.
+    :param v_max: speed cap, m/s (the search pace).
     :param gain: approach rate toward the centroid, 1/s.
-    :param v_max: speed cap, m/s.
     """
 
-    def __init__(self, position: np.ndarray, gain: float = 2.0, v_max: float = 20.0):
+    def __init__(self, position: np.ndarray, v_max: float, gain: float = 2.0):
         self.position = np.array(position, dtype=float)
+        self.velocity = np.zeros(2)
         self.gain = gain
         self.v_max = v_max
 
@@ -27,10 +29,11 @@ class Hale:
         """Fly one step of ``dt`` s toward the centroid of ``robots[operational]``
         (stay put if none is operational)."""
         if not operational.any():
+            self.velocity = np.zeros(2)
             return
-        error = robots[operational].mean(axis=0) - self.position
-        velocity = self.gain * error
-        speed = np.hypot(*velocity)
+        velocity = self.gain * (robots[operational].mean(axis=0) - self.position)
+        speed = float(np.hypot(*velocity))
         if speed > self.v_max:
             velocity *= self.v_max / speed
-        self.position += velocity * dt
+        self.velocity = velocity
+        self.position = self.position + velocity * dt

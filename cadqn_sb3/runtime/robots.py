@@ -1,19 +1,17 @@
-"""Robot motion: unicycle kinematics and PI waypoint tracking, vectorised over robots.
+"""Robot motion: unicycle kinematics with the paper's heading law and PI speed tracking,
+vectorised over robots.
 
-Kinematics (paper eq. 3): ``x' = v cos psi, y' = v sin psi, psi' = k (psi_d - psi)``
-with ``|psi'| <= omega_max`` and ``0 <= v <= v_max``; ``psi_d`` points at the waypoint
-(the angle of the line from the robot to its assigned node, paper Sec. III-A).
-
-What the PI controls (the paper gives only Kp = 0.2, Ki = 0.003): the robot's **speed**,
-from its distance ``e`` to the waypoint, with gains per control step as in a discrete
-controller run at ``dt``: ``v = (Kp e + Ki sum e) / dt``, capped at ``v_max`` and scaled by
-``max(0, cos(psi_d - psi))`` so a robot turns before it drives (no orbiting a waypoint it
-cannot turn onto). Anti-windup: the integral restarts on every new waypoint, grows only
-while the command is not saturated, and its term never exceeds the proportional term, so
-the speed still falls to zero at the waypoint (no overshoot to turn back from). Heading follows the
-paper's first-order law. Integration is semi-implicit Euler (heading first, then
-position), so the displacement of a step points along the new heading; the safety layer
-relies on that.
+Kinematics (paper eq. 3): ``x' = v cos psi, y' = v sin psi, psi' = k (psi_d - psi)`` with
+``|psi'| <= omega_max`` and ``0 <= v <= v_max``. A planner gives each robot a *velocity
+command* (where to go and how fast, see :mod:`~cadqn_sb3.runtime.mission`); its angle is
+the desired heading ``psi_d`` and its length, scaled by ``max(0, cos(psi_d - psi))`` so a
+robot turns before it drives, the desired speed. The robot's speed tracks the desired
+speed through a PI controller with the paper's gains per control step (Kp = 0.2,
+Ki = 0.003): ``v += Kp e + Ki sum e`` with ``e = v_d - v``; the integral is frozen while
+the speed is saturated (anti-windup). So a robot cruises at its commanded speed between
+waypoints and slows only where its command does (a capture, a hold). Integration is
+semi-implicit Euler (heading first, then position), so the displacement of a step points
+along the new heading; the safety layer relies on that.
 """
 
 from dataclasses import dataclass
@@ -34,8 +32,8 @@ class MotionLimits:
     :param v_max: speed cap, m/s.
     :param omega_max: heading-rate limit, rad/s.
     :param heading_gain: ``k`` of the heading law, 1/s.
-    :param kp: PI proportional gain, per control step.
-    :param ki: PI integral gain, per control step.
+    :param kp: PI speed-tracking proportional gain, per control step.
+    :param ki: PI speed-tracking integral gain, per control step.
     :param dt: control / integration step, s.
     """
 
@@ -49,27 +47,28 @@ class MotionLimits:
 
 @dataclass
 class RobotStates:
-    """Positions ``(N, 2)`` m, headings ``(N,)`` rad, PI integral ``(N,)`` m, and
-    ``alive`` ``(N,)`` bool (a failed robot stands still for the rest of the mission)."""
+    """Positions ``(N, 2)`` m, headings ``(N,)`` rad, speeds ``(N,)`` m/s, the PI
+    integral of the speed error ``(N,)``, and ``alive`` ``(N,)`` bool (a failed robot
+    stands still for the rest of the mission)."""
 
     position: np.ndarray
     heading: np.ndarray
+    speed: np.ndarray
     integral: np.ndarray
     alive: np.ndarray
 
     @classmethod
     def at(cls, position: np.ndarray, heading: np.ndarray) -> "RobotStates":
         n = len(position)
-        return cls(np.array(position, float), np.array(heading, float), np.zeros(n), np.ones(n, dtype=bool))
+        return cls(np.array(position, float), np.array(heading, float), np.zeros(n), np.zeros(n), np.ones(n, dtype=bool))
 
 
-def desired_heading(state: RobotStates, waypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Heading to each waypoint (rad) and the distance to it (m); a robot on its
-    waypoint keeps its heading."""
-    delta = waypoints - state.position
-    dist = np.hypot(delta[:, 0], delta[:, 1])
-    psi_d = np.where(dist > 1e-9, np.arctan2(delta[:, 1], delta[:, 0]), state.heading)
-    return psi_d, dist
+def command_heading(state: RobotStates, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Desired heading (rad) and commanded speed (m/s) of ``(N, 2)`` velocity commands; a
+    robot commanded to stand keeps its heading."""
+    norm = np.hypot(velocity[:, 0], velocity[:, 1])
+    psi_d = np.where(norm > 1e-9, np.arctan2(velocity[:, 1], velocity[:, 0]), state.heading)
+    return psi_d, norm
 
 
 def turn(state: RobotStates, psi_d: np.ndarray, limits: MotionLimits) -> None:
@@ -78,13 +77,21 @@ def turn(state: RobotStates, psi_d: np.ndarray, limits: MotionLimits) -> None:
     state.heading = wrap_angle(state.heading + rate * limits.dt * state.alive)
 
 
-def pi_speed(state: RobotStates, psi_d: np.ndarray, dist: np.ndarray, limits: MotionLimits) -> np.ndarray:
-    """PI speed command toward the waypoint (updates the integral), m/s; 0 for failed robots."""
-    p = limits.kp * dist
-    state.integral = np.where(p / limits.dt < limits.v_max, state.integral + dist, state.integral)
-    i = np.minimum(limits.ki * state.integral, p)
+def desired_speed(state: RobotStates, psi_d: np.ndarray, command: np.ndarray, limits: MotionLimits) -> np.ndarray:
+    """The speed to track: the command, capped, scaled down while the heading is off."""
     align = np.maximum(np.cos(psi_d - state.heading), 0.0)
-    return np.minimum((p + i) / limits.dt, limits.v_max) * align * state.alive
+    return np.minimum(command, limits.v_max) * align * state.alive
+
+
+def track_speed(state: RobotStates, target: np.ndarray, limits: MotionLimits) -> np.ndarray:
+    """One PI step of every robot's speed toward ``target`` (m/s), in place; returns the
+    new speeds (0 for failed robots)."""
+    error = target - state.speed
+    raw = state.speed + limits.kp * error + limits.ki * (state.integral + error)
+    saturated = (raw > limits.v_max) | (raw < 0.0)
+    state.integral = np.where(saturated, state.integral, state.integral + error)
+    state.speed = np.clip(raw, 0.0, limits.v_max) * state.alive
+    return state.speed
 
 
 def advance(state: RobotStates, speed: np.ndarray, limits: MotionLimits) -> np.ndarray:

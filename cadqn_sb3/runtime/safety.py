@@ -13,7 +13,8 @@ robot, including a failed one standing still. It needs ``g <= r_l``.
 To keep the swarm moving, a robot whose desired heading points at a guarded neighbour
 first *deflects*: it takes the direction nearest its desired heading (16 candidates,
 clockwise first on ties -- a keep-right rule every robot follows, so two robots meeting
-head-on pass each other) that approaches no guarded neighbour. Only if its actual
+head-on pass each other) that approaches no guarded neighbour and does not carry it out
+of its allowed region (the swarm box and the area) within one step. Only if its actual
 heading, after the rate-limited turn, still approaches one does it *hold* (zero speed)
 for that step. Both count as interventions.
 """
@@ -49,8 +50,12 @@ class SafetyLayer:
         np.fill_diagonal(near, False)
         return rel, near
 
-    def deflect(self, positions: np.ndarray, psi_d: np.ndarray, moving: np.ndarray) -> np.ndarray:
-        """Desired headings turned away from guarded neighbours (see module doc)."""
+    def deflect(
+        self, positions: np.ndarray, psi_d: np.ndarray, moving: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None, reach: float = 0.0
+    ) -> np.ndarray:
+        """Desired headings turned away from guarded neighbours (see module doc); with
+        ``lo``/``hi`` ``(N, 2)`` a candidate may not take a robot out of that box within
+        ``reach`` m (one step at full speed)."""
         rel, near = self._guarded(positions)
         rows = np.flatnonzero(near.any(axis=1) & moving)
         if rows.size == 0:
@@ -59,6 +64,10 @@ class SafetyLayer:
         dirs = np.stack([np.cos(angles), np.sin(angles)], axis=2)  # (r, C, 2)
         approach = np.einsum("rck,rjk->rcj", dirs, rel[rows]) > 0
         feasible = ~(approach & near[rows, None, :]).any(axis=2)
+        if lo is not None and hi is not None:
+            ahead = positions[rows, None, :] + reach * dirs
+            outward = ((ahead < lo[rows, None, :]) & (dirs < 0)) | ((ahead > hi[rows, None, :]) & (dirs > 0))
+            feasible &= ~outward.any(axis=2) | (np.arange(len(_OFFSETS)) == 0)[None, :]
         first = np.argmax(feasible, axis=1)
         change = feasible.any(axis=1) & (first > 0)
         out = psi_d.copy()

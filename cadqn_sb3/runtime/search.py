@@ -16,12 +16,17 @@ Each robot keeps its **own** memory (nothing is shared): the targets it has sens
   swarm, which had explored different discs, in opposite directions: it stalled.) A
   target missed in one sweep -- noise, missed detections, a failed robot -- is met on
   the next.
+  A pursuit that has not brought its target into the box within ``PURSUIT_TIME`` makes
+  the robot follow the sweep for ``DEFER_TIME`` (:class:`SearchGoals`): teammates that
+  never sensed the target follow the sweep, robots pursuing different targets pull
+  apart, and such a tug of war holds the swarm still; the sweep comes back to it.
 * **target node** (:func:`step_toward`): two nodes from the robot's own in the direction
   from the HALE to the goal, clipped to the grid; robots at the front edge hold their
-  moving edge node. (From the robot's own position instead, the rim robots head for the
-  goal point from all sides and the formation contracts rather than moves.) While
-  searching, a robot aims where its node will be once the swarm has advanced at the
-  search pace for a decision period (:mod:`~cadqn_sb3.runtime.decision`).
+  edge node, which moves with the HALE. Robots crowding the front side of the grid pull
+  the centroid, and so the HALE (capped at the search pace), that way: the swarm
+  advances because its robots choose the front nodes. (From the robot's own position
+  instead, the rim robots head for the goal point from all sides and the formation
+  contracts rather than moves.)
 
 ``spread`` rule (the paper's): the target node is the grid node furthest from the
 sensed neighbours (the paper's "select a target node away from the neighbouring
@@ -39,22 +44,21 @@ _AXIS_COS = math.cos(math.radians(67.5))
 
 
 def sweep_path(area: tuple[float, float], spacing: float, margin: float, step: float = 1.0) -> np.ndarray:
-    """``(P, 2)`` points ``step`` m apart along the closed sweep: out along ``n`` lanes
-    evenly spread from ``margin`` to ``H - margin`` (``n`` the fewest with gaps of at most
-    ``spacing``), back along the lanes halfway between them, each lane from ``margin`` to
-    ``W - margin`` in alternating directions, then back to the start. The margins keep the
-    swarm box reaching the area's edges and corners."""
+    """``(P, 2)`` points ``step`` m apart along the closed sweep: ``n`` lanes evenly spread
+    from ``margin`` to ``H - margin`` (``n`` the fewest with gaps of at most ``spacing``),
+    each from ``margin`` to ``W - margin`` in alternating directions, then back along the
+    same lanes in reverse order (a second pass, which only a mission with targets left
+    after the first one reaches). The margins keep the swarm reaching the area's edges."""
     w, h = area
     lo, hi = min(margin, h / 2), max(h - margin, h / 2)
     n = max(1, int(np.ceil((hi - lo) / spacing - 1e-9)) + 1) if hi > lo else 1
-    out = np.linspace(lo, hi, n) if n > 1 else np.array([h / 2])
-    lanes = list(out) + list(((out[1:] + out[:-1]) / 2)[::-1])
+    lanes = np.linspace(lo, hi, n) if n > 1 else np.array([h / 2])
     x0, x1 = min(margin, w / 2), max(w - margin, w / 2)
     corners = []
     for k, y in enumerate(lanes):
         xs = (x0, x1) if k % 2 == 0 else (x1, x0)
         corners += [(xs[0], y), (xs[1], y)]
-    corners = np.array(corners + corners[:1])
+    corners = np.array(corners + corners[::-1][1:])
     pieces = []
     for a, b in zip(corners[:-1], corners[1:]):
         k = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
@@ -123,3 +127,45 @@ def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, 
     own_d = np.abs(cells - np.asarray(own)).sum(axis=1)
     best = np.lexsort((own_d, -d))[0]
     return int(cells[best, 0]), int(cells[best, 1])
+
+
+#: How long a robot steers toward a remembered target outside the swarm box before it
+#: gives up, and how long it then follows the sweep before it pursues again, s.
+PURSUIT_TIME = 20.0
+DEFER_TIME = 30.0
+
+
+class SearchGoals:
+    """Every robot's search goal (see the module doc): its own pursuit memory, and the
+    sweep progress, which all robots read alike from the HALE's track (kept once).
+
+    :param sweep: the sweep progress (:class:`Sweep`).
+    :param n: robots.
+    :param pursuit_range: how far from the HALE a remembered target is pursued, m.
+    """
+
+    def __init__(self, sweep: Sweep, n: int, pursuit_range: float):
+        self.sweep = sweep
+        self.pursuit_range = pursuit_range
+        self.pursuing = np.full(n, -1)
+        self.pursue_start = np.zeros(n)
+        self.deferred_until = np.zeros(n)
+
+    def goals(self, time: float, hale: np.ndarray, pending: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """``(N, 2)`` goals: the nearest to the HALE of each robot's ``pending (N, M)``
+        targets (live, remembered at ``positions (N, M, 2)``, outside the box) within
+        the pursuit range, else the sweep goal."""
+        goals = np.repeat(self.sweep.goal(hale, time)[None, :], len(pending), axis=0)
+        overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
+        self.deferred_until[overdue] = time + DEFER_TIME
+        reach = np.hypot(*(positions - hale).transpose(2, 0, 1)) <= self.pursuit_range
+        wanted = pending & reach & (self.deferred_until <= time)[:, None]
+        chosen = np.full(len(pending), -1)
+        for k in np.flatnonzero(wanted.any(axis=1)):
+            js = np.flatnonzero(wanted[k])
+            chosen[k] = js[np.argmin(np.hypot(*(positions[k, js] - hale).T))]
+            goals[k] = positions[k, chosen[k]]
+        fresh = chosen != self.pursuing
+        self.pursue_start[fresh] = time
+        self.pursuing = chosen
+        return goals

@@ -103,15 +103,16 @@ class Targets:
         """``(M,)`` bool: targets still needing visits."""
         return self.need > 0
 
-    def capture(self, time: float, robots: np.ndarray, capacity: np.ndarray, radius: float) -> list[Visit]:
+    def capture(self, time: float, robots: np.ndarray, capacity: np.ndarray, radius: float, alive: np.ndarray | None = None) -> list[Visit]:
         """Count this step's visits and return them.
 
         A target takes at most one visit a step, from the nearest eligible robot within
-        ``radius``: one that has not visited it and holds its resource type
-        (``capacity[i, kind] > 0``, decremented by the visit).
+        ``radius``: an operational one (``alive``) that has not visited it and holds its
+        resource type (``capacity[i, kind] > 0``, decremented by the visit).
 
         :param robots: ``(N, 2)`` robot positions.
         :param capacity: ``(N, n_types)`` resource units held by each robot.
+        :param alive: ``(N,)`` bool operational robots (default: all).
         """
         if self.visited.shape[1] != len(robots):
             self.visited = np.zeros((len(self.need), len(robots)), dtype=bool)
@@ -120,6 +121,8 @@ class Targets:
             return []
         dist = np.hypot(*(self.positions[live, None, :] - robots[None, :, :]).transpose(2, 0, 1))
         eligible = (dist <= radius) & ~self.visited[live] & (capacity[:, self.kind[live]].T > 0)
+        if alive is not None:
+            eligible &= np.asarray(alive, dtype=bool)[None, :]
         new = []
         for row in np.flatnonzero(eligible.any(axis=1)):
             j = int(live[row])

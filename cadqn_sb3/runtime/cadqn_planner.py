@@ -1,0 +1,249 @@
+"""The CA-DQN decision stack as a mission planner, run for every robot on the decision
+clock, each from its own sensing and memory only (no messages).
+
+For each operational robot:
+
+1. **grid** (:mod:`~cadqn_sb3.runtime.context_grid`): the lattice centred on the HALE,
+   the same for every robot (all sense the HALE alike). **Which node each robot holds**
+   is one deterministic rule applied to the robot and the neighbours it senses (exact
+   positions): nearest (robot, node) pairs first, ties by id. Robots sit on nodes at
+   every decision (they arrive by the tick, see :mod:`~cadqn_sb3.runtime.mission`), so
+   two robots that sense each other give each other the nodes each gives itself. Robots'
+   nodes stay on the lattice; the sensed targets inside the swarm box then pull their
+   nearest free nodes onto themselves (the paper's ``d_x``/``d_y``).
+2. **allocation**: eq. 5-6 over itself, the neighbours it does not presume failed and the
+   live targets it remembers inside the box, excluding what it knows was visited by whom
+   (:mod:`~cadqn_sb3.runtime.memory`).
+3. **goal node**: the node of its target, or the search rule's node
+   (:mod:`~cadqn_sb3.runtime.search`).
+4. **Scenario-Identifier** (Algorithm 1) -> conflict (the 12-number state on the 2x2
+   board) or conflict-free (the 2-number state, masked nodes).
+5. **right of way** (the masks): a move may not end within ``CLEARANCE`` of a sensed
+   neighbour, nor within ``CLEARANCE`` of a node that a neighbour of higher priority
+   (lower id) would step to next toward the goal the robot infers for it. Two robots that
+   could step onto one node are at most two spacings apart, which the default spacing
+   keeps inside the local sensor's range, so the lower-priority one sees the other and
+   gives way.
+6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
+   another; the chosen node is the robot's goal for the next tick (a lattice node as an
+   offset from the HALE, so it moves with the swarm; a target node in the world).
+
+What a robot believes about a neighbour's goal (the conflict state and the right of way
+need it): the target its own allocation gave that neighbour, else the same search step
+it takes itself (the swarm searches together).
+"""
+
+import numpy as np
+
+from cadqn_sb3.core import MOVES, N_ACTIONS, conflict_free_state, conflict_state, move_mask
+from cadqn_sb3.runtime.allocation import allocate
+from cadqn_sb3.runtime.context_grid import Lattice, assign_nodes, build_lattice, deformed_positions
+from cadqn_sb3.runtime.memory import Beliefs
+from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
+from cadqn_sb3.runtime.policies import PolicyPair
+from cadqn_sb3.runtime.scenario import identify
+from cadqn_sb3.runtime.search import SearchGoals, Sweep, spread_node, step_toward
+
+#: The HALE passes a sweep point when it comes this close, m.
+SWEEP_PASS_RADIUS = 5.0
+#: How far ahead of the HALE's progress along the sweep the search goal lies, m.
+SWEEP_LOOKAHEAD = 10.0
+#: How long the sweep's progress may stand still before it moves on regardless, s.
+SWEEP_PATIENCE = 10.0
+#: Share of the decision period in which a robot makes its move (it is on its node,
+#: ready, when the next decision comes).
+MOVE_SHARE = 0.8
+#: Extra room beyond the safety distance a move must keep from other robots, m.
+CLEARANCE_MARGIN = 1.5
+_STAY = 4
+
+
+class CadqnPlanner:
+    """The CA-DQN stack (see the module doc) behind the planner interface.
+
+    :param policies: the conflict and conflict-free policies.
+    """
+
+    keeps_swarm_box = True
+
+    def __init__(self, policies: PolicyPair):
+        self.policies = policies
+        self.decisions = 0
+        self.messages = 0
+
+    def reset(self, setup: PlannerSetup) -> None:
+        cfg = self.cfg = setup.config
+        n, m = cfg.n_robots, len(setup.kinds)
+        self.kinds = setup.kinds
+        self.capacity = setup.capacity
+        self.beliefs = Beliefs.empty(setup.starts, m)
+        sweep = Sweep(setup.sweep, SWEEP_PASS_RADIUS, SWEEP_LOOKAHEAD, SWEEP_PATIENCE)
+        self.search = SearchGoals(sweep, n, cfg.swarm_radius + cfg.r_global)
+        self.clearance = cfg.safety_distance + CLEARANCE_MARGIN
+        self.decisions = 0
+        self.conflict_decisions = 0
+        self._agreement = np.zeros(4, dtype=np.int64)  # pairs, same node, same signs, same board
+
+    def diagnostics(self) -> dict:
+        """Decisions in conflict scenarios and the state agreement over board pairs:
+        the share of (robot, board mate) pairs in which the node the robot gives its
+        mate is the node the mate gives itself, in which the signs of the goal it
+        gives the mate are the mate's own, and in which the mate is on the same board."""
+        pairs, nodes, signs, boards = (int(v) for v in self._agreement)
+        share = (lambda v: round(v / pairs, 6)) if pairs else (lambda v: None)
+        return {
+            "conflict_decisions": self.conflict_decisions,
+            "board_pairs": pairs,
+            "state_agreement_nodes": share(nodes),
+            "state_agreement_signs": share(signs),
+            "state_agreement_boards": share(boards),
+        }
+
+    # -- one decision ----------------------------------------------------------------
+
+    def decide(self, obs: Observation) -> Commands:
+        cfg, mem = self.cfg, self.beliefs
+        mem.record_visits(obs.visits)
+        mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
+        lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
+        failed = mem.presumed_failed(obs.time)
+        inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
+        live = mem.known & (mem.need > 0)
+        goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position)
+        n = cfg.n_robots
+        offsets = obs.robots - obs.hale  # a robot that cannot decide holds its place in the swarm
+        relative = np.ones(n, dtype=bool)
+        plans = {k: self._plan(obs, k, lattice, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
+        self._measure_agreement(plans)
+        for conflict, policy in ((True, self.policies.conflict), (False, self.policies.conflict_free)):
+            ks = [k for k, p in plans.items() if p is not None and p["conflict"] == conflict]
+            if not ks:
+                continue
+            states = np.stack([plans[k]["state"] for k in ks]).astype(np.float32)
+            masks = np.stack([plans[k]["mask"] for k in ks])
+            actions = np.asarray(policy.act(states, masks), dtype=np.int64)
+            for k, a in zip(ks, actions):
+                if not masks[ks.index(k)][a]:
+                    raise ValueError(f"the {'conflict' if conflict else 'conflict-free'} policy chose a masked action {a}")
+                point, on_target = plans[k]["destinations"][a]
+                offsets[k] = point if on_target else point - obs.hale
+                relative[k] = not on_target
+            if conflict:
+                self.conflict_decisions += len(ks)
+        self.decisions += len(plans)
+        arrive = np.full(n, obs.time + MOVE_SHARE * cfg.decision_period)
+        return Commands(offsets, relative, arrive)
+
+    def _plan(self, obs: Observation, k: int, lattice: Lattice, failed: np.ndarray, targets: np.ndarray, goal_xy: np.ndarray) -> dict | None:
+        """One robot's grid, allocation, goal node, SI verdict, state, mask and the
+        destination of each action; None if no node is left for it."""
+        cfg, mem, cell = self.cfg, self.beliefs, lattice.cells
+        team = np.concatenate([[k], np.flatnonzero(obs.near[k])])
+        robot_node = assign_nodes(lattice, obs.robots[team], team)
+        if robot_node[0] < 0:
+            return None
+        held = np.zeros(len(cell), dtype=bool)
+        held[robot_node[robot_node >= 0]] = True
+        target_xy = mem.position[k, targets]
+        target_node = assign_nodes(lattice, target_xy, len(obs.robots) + targets, held)
+        positions = deformed_positions(lattice, target_xy, target_node)
+        on_target = np.zeros(len(cell), dtype=bool)
+        on_target[target_node[target_node >= 0]] = True
+        xy = lambda g: (int(cell[g, 0]), int(cell[g, 1]))  # noqa: E731
+        placed = robot_node >= 0
+        ids = team[placed].tolist()
+        cells = {r: xy(g) for r, g in zip(ids, robot_node[placed])}
+        own = cells[k]
+        nb_ids = ids[1:]
+        node_of_target = dict(zip(targets.tolist(), target_node.tolist()))
+
+        # allocation over itself, the neighbours it does not presume failed, the targets in the box
+        choice: dict[int, int] = {}
+        if targets.size:
+            mates = np.concatenate([[k], np.flatnonzero(obs.near[k] & ~failed)])
+            cost = np.hypot(*(obs.robots[mates][:, None, :] - target_xy[None, :, :]).transpose(2, 0, 1))
+            forbidden = mem.seen_visit[k][np.ix_(targets, mates)].T
+            forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
+            assigned = allocate(cost, mem.need[k, targets], forbidden)
+            choice = {int(r): int(targets[a]) for r, a in zip(mates, assigned) if a >= 0}
+            mem.note_allocation(k, choice, obs.time)
+
+        def target_cell(j: int) -> tuple[int, int]:
+            g = node_of_target[j]
+            return xy(g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets == j][0]).T))))
+
+        def goal_of(r: int) -> tuple[int, int]:
+            if r in choice:
+                return target_cell(choice[r])
+            if cfg.search == "spread" and r == k:
+                return spread_node(cell, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
+            return step_toward(cells[r], obs.hale, goal_xy, cfg.grid_size)
+
+        goal = goal_of(k)
+        others = [xy(node_of_target[j]) for j in targets.tolist() if j != choice.get(k) and node_of_target[j] >= 0]
+        nb_cells = [cells[i] for i in nb_ids]
+        exists = lambda node: lattice.node(*node) >= 0  # noqa: E731
+        verdict = identify(own, goal, others, nb_cells, exists)
+        board = []
+        if verdict.conflict:
+            ox, oy = verdict.origin
+            board = [r for r in nb_ids if ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
+            pos = np.array([own] + [cells[r] for r in board])
+            tgt = np.array([goal] + [goal_of(r) for r in board])
+            state = conflict_state(0, pos, tgt, (ox, oy))
+            mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
+        else:
+            missing = {(int(x), int(y)) for y, x in zip(*np.nonzero(lattice.index < 0))}
+            state = conflict_free_state(own, goal)
+            mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | missing)
+        destinations = [(positions[lattice.node(*own)], False)] * N_ACTIONS
+        for a in np.flatnonzero(mask):
+            g = lattice.node(own[0] + int(MOVES[a, 0]), own[1] + int(MOVES[a, 1]))
+            if g >= 0:
+                destinations[a] = (positions[g], bool(on_target[g]))
+        mask &= self._right_of_way(obs, k, nb_ids, cells, goal_of, lattice, positions, destinations)
+        return {
+            "conflict": verdict.conflict, "state": state, "mask": mask, "destinations": destinations,
+            "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
+        }
+
+    def _right_of_way(self, obs, k, nb_ids, cells, goal_of, lattice, positions, destinations) -> np.ndarray:
+        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc)."""
+        allowed = np.ones(N_ACTIONS, dtype=bool)
+        if not nb_ids:
+            return allowed
+        avoid = [obs.robots[nb_ids]]
+        for r in nb_ids:
+            if r < k:  # higher priority: keep clear of where it is heading next
+                here, there = cells[r], goal_of(r)
+                for axis in (0, 1):
+                    step = (there[axis] > here[axis]) - (there[axis] < here[axis])
+                    if step:
+                        nxt = list(here)
+                        nxt[axis] += step
+                        g = lattice.node(*nxt)
+                        if g >= 0:
+                            avoid.append(positions[g][None, :])
+        avoid = np.concatenate(avoid)
+        for a in range(N_ACTIONS):
+            if a == _STAY:
+                continue
+            point = destinations[a][0]
+            if np.any(np.hypot(*(avoid - point).T) < self.clearance):
+                allowed[a] = False
+        return allowed
+
+    def _measure_agreement(self, plans: dict) -> None:
+        """Add this tick's board pairs to the state-agreement counts."""
+        for k, plan in plans.items():
+            if plan is None or not plan["conflict"]:
+                continue
+            for m, (cell_m, goal_m) in plan["board"].items():
+                mate = plans.get(m)
+                if mate is None:
+                    continue
+                self._agreement[0] += 1
+                self._agreement[1] += cell_m == mate["own"]
+                own_signs = np.sign(np.subtract(mate["goal"], mate["own"]))
+                self._agreement[2] += bool(np.array_equal(np.sign(np.subtract(goal_m, cell_m)), own_signs))
+                self._agreement[3] += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
