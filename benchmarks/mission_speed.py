@@ -1,3 +1,4 @@
+from cadqn_sb3.planners import make_planner
 """Mission simulation speed: simulated seconds per wall second, and robot decisions per
 second, with 3, 6 and 15 robots on one core (SPEC section 9: >= 100x real time with 15).
 
@@ -53,7 +54,7 @@ def main() -> int:
         for seed in range(args.seeds):
             cfg = MissionConfig(n_robots=n, decision_period=args.decision_period)
             t0 = time.perf_counter()
-            result = run_mission(cfg, pair, seed)
+            result = run_mission(cfg, make_planner(cfg.planner, pair), seed)
             wall += time.perf_counter() - t0
             sim += result.time
             decisions += result.decisions

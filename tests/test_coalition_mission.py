@@ -7,6 +7,8 @@ import sys
 from dataclasses import replace
 
 import numpy as np
+
+from cadqn_sb3.planners import make_planner
 import pytest
 from test_runtime_doubles import greedy_pair
 
@@ -17,7 +19,7 @@ ALL_MRT = MissionConfig(n_robots=4, n_targets=5, mrt_share=1.0, mrt_need=3, area
 
 @pytest.fixture(scope="module")
 def result():
-    return run_mission(ALL_MRT, greedy_pair(), seed=3)
+    return run_mission(ALL_MRT, make_planner(ALL_MRT.planner, greedy_pair()), seed=3)
 
 
 def test_a_coalition_mission_completes_without_collisions_and_counts_its_messages(result):
@@ -25,11 +27,11 @@ def test_a_coalition_mission_completes_without_collisions_and_counts_its_message
     # at least, per target: one request, the responses of the two other members, one invitation
     assert result.messages >= 4 * ALL_MRT.n_targets
     assert result.summary()["messages"] == result.messages and result.summary()["config"]["planner"] == "coalition"
-    assert result.conflict_decisions == 0
+    assert "conflict_decisions" not in result.summary()["diagnostics"]
 
 
 def test_every_mrt_is_visited_in_sequence_by_distinct_robots(result):
-    for j, need in enumerate(result.trajectory.initial_need):
+    for j, need in enumerate(result.trace.initial_need):
         visits = [(t, i) for t, jj, i in result.visits if jj == j]
         assert need == 3 and len(visits) == 3
         assert len({i for _, i in visits}) == 3
@@ -37,23 +39,23 @@ def test_every_mrt_is_visited_in_sequence_by_distinct_robots(result):
 
 
 def test_same_seed_same_coalition_mission():
-    a = run_mission(replace(ALL_MRT, time_limit=20.0), greedy_pair(), seed=5)
-    b = run_mission(replace(ALL_MRT, time_limit=20.0), greedy_pair(), seed=5)
-    np.testing.assert_array_equal(a.trajectory.positions, b.trajectory.positions)
+    a = run_mission(replace(ALL_MRT, time_limit=20.0), make_planner(replace(ALL_MRT, time_limit=20.0).planner, greedy_pair()), seed=5)
+    b = run_mission(replace(ALL_MRT, time_limit=20.0), make_planner(replace(ALL_MRT, time_limit=20.0).planner, greedy_pair()), seed=5)
+    np.testing.assert_array_equal(a.trace.robots, b.trace.robots)
     assert a.messages == b.messages
 
 
 def test_the_planners_face_the_same_world_and_only_the_coalition_talks():
-    cadqn = run_mission(replace(ALL_MRT, planner="cadqn", time_limit=5.0), greedy_pair(), seed=4)
-    coalition = run_mission(replace(ALL_MRT, time_limit=5.0), greedy_pair(), seed=4)
-    np.testing.assert_array_equal(cadqn.trajectory.targets, coalition.trajectory.targets)
-    np.testing.assert_array_equal(cadqn.trajectory.positions[0], coalition.trajectory.positions[0])
+    cadqn = run_mission(replace(ALL_MRT, planner="cadqn", time_limit=5.0), make_planner(replace(ALL_MRT, planner="cadqn", time_limit=5.0).planner, greedy_pair()), seed=4)
+    coalition = run_mission(replace(ALL_MRT, time_limit=5.0), make_planner(replace(ALL_MRT, time_limit=5.0).planner, greedy_pair()), seed=4)
+    np.testing.assert_array_equal(cadqn.trace.targets, coalition.trace.targets)
+    np.testing.assert_array_equal(cadqn.trace.robots[0], coalition.trace.robots[0])
     assert cadqn.messages == 0
 
 
 def test_an_unknown_planner_names_the_valid_ones():
     with pytest.raises(ValueError, match=r"planner must be one of \('cadqn', 'coalition'\), got 'x'"):
-        MissionConfig(planner="x")
+        make_planner("x")
 
 
 def test_cadqn_mission_planner_coalition_prints_its_messages():

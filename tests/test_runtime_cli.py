@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 TESTS = Path(__file__).resolve().parent
@@ -40,7 +41,7 @@ def test_a_mission_prints_its_summary_and_writes_json_and_png(tmp_path):
     out = cadqn(*QUICK, "--seed", "2", "--fail", "1@30", "--noise", "2", "--miss-prob", "0.2",
                 "--json", str(tmp_path / "m.json"), "--png", str(tmp_path / "m.png"))
     assert out.returncode == 0, out.stderr
-    assert "success: True" in out.stdout and "collisions (pairs closer than 2 m): 0" in out.stdout
+    assert "success: True" in out.stdout and "collisions (pairs closer than 2 m, safety layer on): 0" in out.stdout
     summary = json.loads((tmp_path / "m.json").read_text())
     assert summary["success"] and summary["messages"] == 0 and summary["config"]["n_robots"] == 3
     assert summary["config"]["fail"] == [[1, 30.0]] and summary["config"]["miss_prob"] == 0.2
@@ -69,6 +70,11 @@ def test_gif_animation(tmp_path):
         (["--fail", "two@3"], "expected ROBOT@T"),
         (["--robots", "many"], "invalid int value"),
         (["--conflict-policy", "no/such/file.json"], "--conflict-policy: expected paper, extended or an existing policy path"),
+        (["--safety", "maybe"], "--safety: expected on or off, got 'maybe'"),
+        (["--comm-range", "-3"], "--comm-range must be a finite number > 0"),
+        (["--comm-range", "inf"], "--comm-range must be a finite number > 0"),
+        (["--comm-loss", "1"], "--comm-loss must be a finite number >= 0 and < 1"),
+        (["--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
     ],
 )
 def test_bad_values_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, args, message):
@@ -88,6 +94,34 @@ def test_a_missing_output_folder_is_refused_before_the_mission(tmp_path, capsys)
     assert main_exit_code("--png", str(tmp_path / "no" / "m.png")) == 2
     err = capsys.readouterr().err
     assert "--png: folder" in err and "does not exist" in err
+
+
+@pytest.mark.parametrize("bad", ["folder", "under_a_file", "missing_folder"])
+def test_an_unusable_trace_path_is_refused_before_the_mission(tmp_path, capsys, bad):
+    (tmp_path / "f").write_text("x")
+    path = {"folder": tmp_path, "under_a_file": tmp_path / "f" / "t.npz", "missing_folder": tmp_path / "no" / "t.npz"}[bad]
+    assert main_exit_code("--trace", str(path), "--json", str(tmp_path / "m.json")) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cadqn mission: error: --trace") and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_safety_off_with_a_trace_anyone_can_recheck(tmp_path):
+    """The real command with the layer off writes a trace whose containment and close
+    pairs, recomputed from the file alone, are the ones the summary reports."""
+    from cadqn_sb3.runtime.trace import containment, load_trace
+
+    out = cadqn(*QUICK, "--time-limit", "30", "--safety", "off", "--trace", str(tmp_path / "t.npz"), "--json", str(tmp_path / "m.json"))
+    assert out.returncode == 0, out.stderr
+    assert "safety layer off" in out.stdout
+    trace, summary = load_trace(tmp_path / "t.npz"), json.loads((tmp_path / "m.json").read_text())
+    n_steps = int(round(summary["simulated_time_s"] / 0.1))
+    assert trace.robots.shape == (n_steps + 1, 3, 2) and trace.headings.shape == trace.alive.shape == (n_steps + 1, 3)
+    assert trace.hale.shape == (n_steps + 1, 2) and trace.area.tolist() == [50.0, 50.0] and float(trace.swarm_radius) == 15.0
+    np.testing.assert_allclose(np.diff(trace.t), 0.1, atol=1e-9)
+    check = containment(trace, 2.0)
+    assert check["close_pairs"] == summary["collisions"] and summary["safety_interventions"] == 0
+    assert check["box_violations"] == summary["box_violations"]
 
 
 def main_exit_code(*args: str) -> int:

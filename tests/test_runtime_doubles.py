@@ -35,11 +35,15 @@ class GreedyPolicy:
 
     @staticmethod
     def _occupied(states: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        """``(k, 5)`` moves into a board node whose slot in the state is non-empty."""
+        """``(k, 5)`` moves into a board node whose slot in the state is non-empty (the
+        corner read from the mask; a mission's mask may also forbid on-board moves, and
+        then any corner whose on-board moves include the allowed ones)."""
         out = np.zeros(masks.shape, dtype=bool)
         for row, (state, mask) in enumerate(zip(states, masks)):
-            corner = next(c for c, xy in enumerate(CLOCKWISE) if all(
-                mask[a] == (0 <= xy[0] + MOVES[a, 0] <= 1 and 0 <= xy[1] + MOVES[a, 1] <= 1) for a in range(4)))
+            on_board = [[0 <= xy[0] + MOVES[a, 0] <= 1 and 0 <= xy[1] + MOVES[a, 1] <= 1 for a in range(4)] for xy in CLOCKWISE]
+            exact = [c for c in range(4) if list(mask[:4]) == on_board[c]]
+            within = [c for c in range(4) if all(on_board[c][a] or not mask[a] for a in range(4))]
+            corner = (exact or within)[0]
             for a in np.flatnonzero(mask[:4]):
                 dest = CLOCKWISE[corner] + MOVES[a]
                 slot = (int(np.flatnonzero((CLOCKWISE == dest).all(axis=1))[0]) - corner) % 4

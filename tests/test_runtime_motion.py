@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime import MissionConfig
-from cadqn_sb3.runtime.robots import RobotStates, advance, desired_heading, pi_speed, turn, wrap_angle
+from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, pi_velocity, turn, wrap_angle
 from cadqn_sb3.runtime.safety import SafetyLayer, guard_distance
 from cadqn_sb3.runtime.sensors import StillnessTracker, sense_targets
 from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
@@ -17,11 +17,12 @@ LIMITS = MissionConfig().motion
 
 
 def step(state: RobotStates, waypoints: np.ndarray, safety: SafetyLayer | None = None) -> np.ndarray:
-    psi_d, dist = desired_heading(state, waypoints)
+    """One control step toward fixed waypoints (reference = waypoint, no feed-forward)."""
+    psi_d, command = command_heading(state, pi_velocity(state, waypoints, np.zeros_like(waypoints), LIMITS))
     if safety is not None:
-        psi_d = safety.deflect(state.position, psi_d, state.alive & (dist > 1e-6))
+        psi_d = safety.deflect(state.position, psi_d, state.alive & (command > 1e-6))
     turn(state, psi_d, LIMITS)
-    speed = pi_speed(state, psi_d, dist, LIMITS)
+    speed = drive_speed(state, psi_d, command, LIMITS)
     if safety is not None:
         speed = safety.limit(state.position, state.heading, speed)
     advance(state, speed, LIMITS)
@@ -41,9 +42,9 @@ def test_speed_and_heading_rate_stay_within_the_limits():
 def test_pi_tracking_reaches_the_waypoint_and_stops():
     state = RobotStates.at(np.array([[0.0, 0.0]]), np.array([np.pi]))  # facing away
     goal = np.array([[20.0, 10.0]])
-    for _ in range(100):
+    for _ in range(300):
         step(state, goal)
-    assert np.hypot(*(state.position[0] - goal[0])) < 0.1
+    assert np.hypot(*(state.position[0] - goal[0])) < 0.02 and state.speed[0] < 0.01
 
 
 def test_a_robot_turns_before_it_drives():
@@ -90,11 +91,29 @@ def test_two_robots_meeting_head_on_pass_each_other():
 
 
 def test_the_hale_flies_to_the_centroid_of_the_operational_robots():
-    hale = Hale(np.array([0.0, 0.0]), gain=2.0, v_max=20.0)
+    hale = Hale(np.array([0.0, 0.0]), v_max=20.0, gain=2.0)
     robots = np.array([[10.0, 0.0], [20.0, 0.0], [90.0, 90.0]])
     for _ in range(100):
         hale.step(robots, np.array([True, True, False]), 0.1)
     np.testing.assert_allclose(hale.position, [15.0, 0.0], atol=1e-3)
+
+
+def test_the_hale_is_capped_at_the_search_pace_and_stays_in_its_bounds():
+    hale = Hale(np.array([10.0, 10.0]), v_max=8.0, bounds=(np.array([9.0, 9.0]), np.array([81.0, 81.0])))
+    robots = np.array([[100.0, 100.0]])
+    for _ in range(200):
+        hale.step(robots, np.array([True]), 0.1)
+        assert np.hypot(*hale.velocity) <= 8.0 + 1e-9
+    np.testing.assert_allclose(hale.position, [81.0, 81.0])
+
+
+def test_the_safety_deflection_does_not_leave_the_allowed_region():
+    """A robot at the region's edge pointed at a neighbour is not deflected outward."""
+    layer = SafetyLayer(guard_distance(2.0, LIMITS.v_max, LIMITS.dt))
+    pos = np.array([[0.5, 10.0], [4.0, 10.0]])
+    lo, hi = np.full((2, 2), 0.5), np.full((2, 2), 89.5)
+    psi = layer.deflect(pos, np.array([0.0, np.pi]), np.array([True, True]), lo, hi, LIMITS.v_max * LIMITS.dt)
+    assert np.cos(psi[0]) >= -1e-9  # never a heading with a westward (outward) part
 
 
 def test_stillness_marks_a_robot_failed_only_after_the_patience():

@@ -1,3 +1,4 @@
+from cadqn_sb3.planners import make_planner
 """The runtime targets on the paper's comparison setting (SPEC section 9): 50 seeded
 missions per swarm size, every one completed within 300 s, none with a collision.
 Long: run with ``pytest -m slow tests/test_runtime_study.py``."""
@@ -24,7 +25,7 @@ def mission_policies() -> PolicyPair:
 def test_every_comparison_mission_completes_without_collisions(n_robots):
     pair = mission_policies()
     cfg = MissionConfig(n_robots=n_robots)  # 90 x 90 m, 15 targets, r_g 20 m, 30 x 30 m box, 300 s
-    results = [run_mission(cfg, pair, seed) for seed in SEEDS]
+    results = [run_mission(cfg, make_planner(cfg.planner, pair), seed) for seed in SEEDS]
     failed = [r.seed for r in results if not r.success]
     times = [r.completion_time for r in results if r.success]
     print(f"{n_robots} robots, {type(pair.conflict).__name__}: {len(times)}/{len(results)} completed, "

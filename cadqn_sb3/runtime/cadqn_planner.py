@@ -115,6 +115,7 @@ class CadqnPlanner:
         relative = np.ones(n, dtype=bool)
         plans = {k: self._plan(obs, k, lattice, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
         self._measure_agreement(plans)
+        self.last_plans = plans
         for conflict, policy in ((True, self.policies.conflict), (False, self.policies.conflict_free)):
             ks = [k for k, p in plans.items() if p is not None and p["conflict"] == conflict]
             if not ks:
@@ -212,7 +213,7 @@ class CadqnPlanner:
         allowed = np.ones(N_ACTIONS, dtype=bool)
         if not nb_ids:
             return allowed
-        avoid = [obs.robots[nb_ids]]
+        avoid = [obs.robots[nb_ids], lattice.positions[[lattice.node(*cells[r]) for r in nb_ids]]]
         for r in nb_ids:
             if r < k:  # higher priority: keep clear of where it is heading next
                 here, there = cells[r], goal_of(r)

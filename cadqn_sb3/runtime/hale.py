@@ -3,7 +3,9 @@
 It watches every robot from above and flies toward the centroid of the robots it
 presumes operational (a robot seen standing still for the failure-detection time is
 dropped, so a failed robot does not anchor the swarm): a first-order approach at rate
-``gain``, capped at the search pace. It follows; it does not lead. Every robot senses its
+``gain``, capped at the search pace, within ``bounds`` (the mission keeps it the grid's
+half extent inside the area, so the swarm's whole grid lies in the area: robots pulled
+to an edge by their nodes do not drag the grid, and with it themselves, across it). It follows; it does not lead. Every robot senses its
 position and velocity, and its grid is centred on it, so the swarm moves where its robots
 take the centroid, at most at the search pace.
 """
@@ -17,10 +19,12 @@ class Hale:
     :param position: start position (m), normally the robots' centroid.
     :param v_max: speed cap, m/s (the search pace).
     :param gain: approach rate toward the centroid, 1/s.
+    :param bounds: lower and upper corners it stays within, m (default: anywhere).
     """
 
-    def __init__(self, position: np.ndarray, v_max: float, gain: float = 2.0):
-        self.position = np.array(position, dtype=float)
+    def __init__(self, position: np.ndarray, v_max: float, gain: float = 2.0, bounds: tuple[np.ndarray, np.ndarray] | None = None):
+        self.bounds = bounds
+        self.position = self._bounded(np.array(position, dtype=float))
         self.velocity = np.zeros(2)
         self.gain = gain
         self.v_max = v_max
@@ -35,5 +39,9 @@ class Hale:
         speed = float(np.hypot(*velocity))
         if speed > self.v_max:
             velocity *= self.v_max / speed
-        self.velocity = velocity
-        self.position = self.position + velocity * dt
+        new = self._bounded(self.position + velocity * dt)
+        self.velocity = (new - self.position) / dt
+        self.position = new
+
+    def _bounded(self, p: np.ndarray) -> np.ndarray:
+        return p if self.bounds is None else np.clip(p, self.bounds[0], self.bounds[1])

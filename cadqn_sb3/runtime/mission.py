@@ -12,9 +12,8 @@ mission seed, so a seed fixes the mission.
 **Reference points.** A command asks a robot to be at a goal by a time; from where the
 robot stands when it is given, the robot's reference point moves to the goal at a
 constant rate and stays there (in the HALE's frame for grid nodes, which move with the
-swarm; in the world for targets). The velocity command is the reference's own velocity
-plus ``POSITION_GAIN`` times the gap to it; heading and speed follow it
-(:mod:`~cadqn_sb3.runtime.robots`). A planner that keeps the swarm box has every
+swarm; in the world for targets). The PI controller turns the reference into the
+velocity command, heading and speed (:mod:`~cadqn_sb3.runtime.robots`). A planner that keeps the swarm box has every
 reference bounded by the box (shrunk by ``BOX_MARGIN``) and the area, so no command
 leads a robot out of either; the safety layer's detours respect both too.
 """
@@ -28,18 +27,19 @@ from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime.memory import FAIL_DETECT_TIME
 from cadqn_sb3.runtime.planner import Commands, Observation, Planner, PlannerSetup
 from cadqn_sb3.runtime.result import MissionResult
-from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, desired_speed, track_speed, turn
+from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, pi_velocity, turn
 from cadqn_sb3.runtime.safety import SafetyLayer
 from cadqn_sb3.runtime.search import sweep_path
 from cadqn_sb3.runtime.sensors import StillnessTracker, sense_neighbours, sense_targets
 from cadqn_sb3.runtime.trace import TraceRecorder, containment
 from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
 
-#: Gain from the gap between a robot and its reference point to its velocity command, 1/s.
-POSITION_GAIN = 2.0
 #: How far inside the swarm box's edge and the area's edge reference points stay, m.
 BOX_MARGIN = 0.5
 AREA_MARGIN = 0.5
+#: How far inside the area the HALE keeps the grid's outer nodes, m (room for a robot
+#: on an edge node to turn without crossing the area's edge).
+GRID_INSET = 1.5
 
 
 def make_targets(cfg: MissionConfig, rng: np.random.Generator) -> Targets:
@@ -86,7 +86,8 @@ class Mission:
         n = cfg.n_robots
         self.robots = RobotStates.at(start_positions(self.rng, n, cfg.start_size, cfg.guard + 1.0), self.rng.uniform(-np.pi, np.pi, n))
         self.capacity = np.full((n, cfg.n_resource_types), np.iinfo(np.int64).max if cfg.capacity is None else cfg.capacity, dtype=np.int64)
-        self.hale = Hale(self.robots.position.mean(axis=0), v_max=cfg.search_speed)
+        inset = np.minimum(cfg.grid_half_extent + GRID_INSET, np.asarray(cfg.area, float) / 2)
+        self.hale = Hale(self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset))
         self.hale_watch = StillnessTracker(1, self.robots.position, FAIL_DETECT_TIME)
         self.safety = SafetyLayer(cfg.guard) if cfg.safety else None
         self.fail_at = sorted((float(t), int(r)) for r, t in cfg.fail)
@@ -150,6 +151,7 @@ class Mission:
         self._start = self.robots.position - np.where(self._relative[:, None], self.hale.position, 0.0)
         self._t0 = np.full(n, self.time)
         self._t1 = np.maximum(arrive.astype(float), self.time + self.config.dt)
+        self.robots.integral[:] = 0.0
 
     def advance(self) -> None:
         """One control step: motion, safety layer, HALE, capture, accounting, trace."""
@@ -161,7 +163,7 @@ class Mission:
         if self.safety is not None:
             psi_d = self.safety.deflect(robots.position, psi_d, robots.alive & (command > 1e-6), lo, hi, cfg.v_max * cfg.dt)
         turn(robots, psi_d, cfg.motion)
-        speed = track_speed(robots, desired_speed(robots, psi_d, command, cfg.motion), cfg.motion)
+        speed = drive_speed(robots, psi_d, command, cfg.motion)
         if self.safety is not None:
             speed = self.safety.limit(robots.position, robots.heading, speed)
             robots.speed = speed
@@ -210,9 +212,11 @@ class Mission:
         travel = self._goal - self._start
         reference = frame + self._start + travel * s[:, None]
         lo, hi = self._region()
-        reference = np.clip(reference, lo, hi)
         feed = frame_velocity + np.where((s < 1.0)[:, None], travel / span[:, None], 0.0)
-        return (feed + POSITION_GAIN * (reference - self.robots.position)) * self.robots.alive[:, None]
+        # a reference held at the region's edge does not carry the robot on across it
+        feed = np.where(((reference <= lo) & (feed < 0)) | ((reference >= hi) & (feed > 0)), 0.0, feed)
+        reference = np.clip(reference, lo, hi)
+        return pi_velocity(self.robots, reference, feed, self.config.motion)
 
     def _count_collisions(self) -> None:
         pos, alive = self.robots.position, self.robots.alive

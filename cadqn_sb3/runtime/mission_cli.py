@@ -13,8 +13,11 @@ import os
 from pathlib import Path
 
 from cadqn_sb3.cli import CliError, positive_int
-from cadqn_sb3.runtime.mission import PLANNERS, MissionConfig, MissionResult, run_mission
+from cadqn_sb3.planners import PLANNER_FACTORIES, USES_POLICIES, make_planner
+from cadqn_sb3.runtime.config import MissionConfig
+from cadqn_sb3.runtime.mission import run_mission
 from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, load_policy_pair
+from cadqn_sb3.runtime.result import MissionResult
 from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
 
@@ -30,6 +33,13 @@ def _fail_spec(text: str) -> tuple[int, float]:
         return int(robot), float(time)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected ROBOT@T (robot index @ time in s, e.g. 2@30), got {text!r}") from None
+
+
+def _on_off(text: str) -> bool:
+    """argparse type for ``on``/``off``."""
+    if text not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
+    return text == "on"
 
 
 #: The mission options: (option, MissionConfig field, argparse keywords, help with unit).
@@ -54,7 +64,10 @@ MISSION_OPTIONS = (
     ("--miss-prob", "miss_prob", {"type": float}, "probability a target in range is missed by one sensor reading, 0..<1"),
     ("--search", "search", {"choices": SEARCH_RULES}, "search rule: coverage sweep, or the paper's spread-from-neighbours"),
     ("--search-speed", "search_speed", {"type": float}, "pace at which the searching swarm advances along the coverage sweep, m/s"),
-    ("--planner", "planner", {"choices": PLANNERS}, "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots broadcast messages)"),
+    ("--planner", "planner", {"choices": tuple(PLANNER_FACTORIES)}, "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots broadcast messages)"),
+    ("--safety", "safety", {"type": _on_off, "metavar": "on|off"}, "geometric safety layer, a deployment last resort the paper does not have; off, the collisions counted are the planner's own (default: on)"),
+    ("--comm-range", "comm_range", {"type": float}, "broadcast range of the coalition planner's messages, m (default: unlimited)"),
+    ("--comm-loss", "comm_loss", {"type": float}, "probability a coalition broadcast is lost for one receiver, 0..<1"),
     ("--fail", "fail", {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"}, "disable robot ROBOT (0-based) at time T s; repeatable (default: none)"),
 )
 #: MissionConfig field -> the option that sets it (to name the option in errors).
@@ -89,6 +102,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the mission summary as JSON (default: none)")
     p.add_argument("--png", type=Path, default=None, metavar="PATH", help="write the trajectory picture (default: none)")
     p.add_argument("--gif", type=Path, default=None, metavar="PATH", help="write an animation of the mission; needs pillow (default: none)")
+    p.add_argument("--trace", type=Path, default=None, metavar="PATH", help="write the trace (.npz: t, robots, headings, alive, hale, area, swarm_radius, targets, need every 0.1 s) (default: none)")
     p.add_argument("--frames", type=positive_int, default=200, help="most frames in the --gif (default: 200)")
     p.set_defaults(handler=run)
 
@@ -112,30 +126,43 @@ def name_option(message: str) -> str:
 
 
 def _check_output(path: Path | None, option: str) -> None:
-    if path is not None and not path.parent.is_dir():
+    if path is None:
+        return
+    if path.is_dir():
+        raise CliError(f"{option}: {str(path)!r} is a folder, expected a file path")
+    if not path.parent.is_dir():
         raise CliError(f"{option}: folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK):
+        raise CliError(f"{option}: folder {str(path.parent)!r} is not writable")
 
 
 def summary_lines(result: MissionResult) -> list[str]:
     """The human-readable summary of a mission."""
     s = result.summary()
+    d = s["diagnostics"]
     done = f"{s['completion_time_s']:.1f} s" if result.success else f"not completed in {result.config.time_limit:g} s"
     times = ", ".join("-" if t is None else f"{t:.1f}" for t in s["neutralised_at_s"])
     return [
         f"mission: {result.config.n_robots} robots, {result.config.n_targets} targets ({result.config.n_mrt} MRT), seed {result.seed}, planner {result.config.planner}",
         f"success: {result.success} ({done}); neutralised {s['targets_neutralised']}/{s['n_targets']}",
-        f"collisions (pairs closer than {result.config.safety_distance:g} m): {result.collisions}; closest approach {result.min_separation:.2f} m",
-        f"safety interventions: {result.interventions} robot-steps ({result.deflections} deflections, {result.holds} holds)",
+        f"collisions (pairs closer than {result.config.safety_distance:g} m, safety layer {'on' if result.config.safety else 'off'}): {result.collisions}; closest approach {result.min_separation:.2f} m",
+        f"safety interventions: {result.interventions} robot-steps, {100 * result.intervention_share:.1f} % ({result.deflections} deflections, {result.holds} holds)",
+        f"inside the swarm box: {s.get('box_violations', 0)} robot-steps over it by > 1 m; inside the area: {s.get('area_violations', 0)} robot-steps outside",
+        *([f"state agreement on boards ({d['board_pairs']} pairs): nodes {_pct(d['state_agreement_nodes'])}, goal signs {_pct(d['state_agreement_signs'])}, same board {_pct(d['state_agreement_boards'])}"] if "board_pairs" in d else []),
         f"distance travelled: {s['total_distance_m']:.0f} m in all ({', '.join(f'{d:.0f}' for d in result.distance)})",
-        f"decisions: {result.decisions} ({result.conflict_decisions} in conflict scenarios); messages: {result.messages}",
+        f"decisions: {result.decisions} ({d.get('conflict_decisions', 0)} in conflict scenarios); messages: {result.messages}",
         f"neutralisation times (s, by target): {times}",
     ]
+
+
+def _pct(share: float | None) -> str:
+    return "-" if share is None else f"{100 * share:.1f} %"
 
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``cadqn mission``."""
     config = config_from_args(args)
-    for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif")):
+    for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif"), (args.trace, "--trace")):
         _check_output(path, option)
     if args.gif is not None:
         try:
@@ -144,19 +171,26 @@ def run(args: argparse.Namespace) -> int:
             raise CliError("--gif needs pillow (pip install pillow)") from None
     if args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
-    policies = load_policy_pair(args.conflict_policy, args.free_policy)
-    result = run_mission(config, policies, args.seed)
+    if args.seed < 0:
+        raise CliError(f"--seed: expected an integer >= 0, got {args.seed}")
+    policies = load_policy_pair(args.conflict_policy, args.free_policy) if config.planner in USES_POLICIES else None
+    result = run_mission(config, make_planner(config.planner, policies), args.seed)
     print("\n".join(summary_lines(result)))
     if args.json is not None:
         tmp = args.json.with_name(args.json.name + ".part")
         tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
         os.replace(tmp, args.json)
         print(f"wrote {args.json}")
+    if args.trace is not None:
+        from cadqn_sb3.runtime.trace import save_trace
+
+        print(f"wrote {save_trace(result.trace, args.trace)}")
     if args.png is not None or args.gif is not None:
         from cadqn_sb3.runtime.pictures import save_gif, save_png
 
+        title = f"{config.planner}: {config.n_robots} robots, seed {args.seed}"
         if args.png is not None:
-            print(f"wrote {save_png(result, args.png)}")
+            print(f"wrote {save_png(result.trace, args.png, title=title)}")
         if args.gif is not None:
-            print(f"wrote {save_gif(result, args.gif, max_frames=args.frames)}")
+            print(f"wrote {save_gif(result.trace, args.gif, title=title, max_frames=args.frames)}")
     return 0

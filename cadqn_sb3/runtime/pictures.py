@@ -41,10 +41,9 @@ def save_png(trace: Trace, path: str | Path, title: str | None = None) -> Path:
     :param title: a first title line; the second always gives the final time, the
         targets neutralised and the robots still alive.
     """
-    fig = _figure(PNG_INCHES, PNG_DPI)
-    scene = _Scene(fig, trace, title=title, trail_seconds=None, fontsize=8)
-    scene.show(trace.n_samples - 1)
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp:  # first, so a missing folder fails before drawing
+        fig = _figure(PNG_INCHES, PNG_DPI)
+        _Scene(fig, trace, title=title, trail_seconds=None, fontsize=8).show(trace.n_samples - 1)
         fig.savefig(tmp, format="png", dpi=PNG_DPI)
     return Path(path)
 
@@ -66,7 +65,7 @@ def save_gif(
     ``trail_seconds`` of their paths in full colour over a faint line for all of it
     before, the HALE's path so far, the swarm box at that time, the targets in their
     state at that time, and the time in the title. A 120 s mission at the defaults is
-    121 frames, about 1-2 MB.
+    121 frames of 540 x 540 px, well under 1 MB.
 
     :param trace: the mission.
     :param path: the file to write; its folder must exist.
@@ -86,32 +85,8 @@ def save_gif(
         raise ValueError(f"trail_seconds: expected seconds > 0 or None (all the path), got {trail_seconds}")
     if max_frames is not None and max_frames < 1:
         raise ValueError(f"max_frames: expected at least 1 or None, got {max_frames}")
-    from PIL import Image  # pillow: a dependency of matplotlib
-
-    frames = _frame_samples(trace.t, seconds_per_frame, max_frames)
-    fig = _figure(GIF_INCHES, GIF_DPI)
-    scene = _Scene(fig, trace, title=title, trail_seconds=trail_seconds, fontsize=7)
-    # Blitting: draw what never moves (axes, area, starts, legend) once, then per frame
-    # paste it back and draw only the artists that move.
-    canvas = fig.canvas
-    for artist in scene.moving:
-        artist.set_animated(True)
-    canvas.draw()
-    background = canvas.copy_from_bbox(fig.bbox)
-    rgb = []
-    for k in frames:
-        canvas.restore_region(background)
-        scene.show(int(k))
-        for artist in scene.moving:
-            fig.draw_artist(artist)
-        rgb.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
-    # One palette made of the colours drawn (an adaptive one merges the few pixels of a
-    # robot's colour away), no dithering: unchanged pixels stay equal between frames,
-    # which is what GIF compresses well.
-    palette = Image.new("P", (1, 1))
-    palette.putpalette(_palette(scene.colours))
-    images = [Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE) for a in rgb]
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp:  # first, so a missing folder fails before drawing
+        images = _gif_frames(trace, _frame_samples(trace.t, seconds_per_frame, max_frames), title, trail_seconds)
         images[0].save(
             tmp,
             format="GIF",
@@ -121,6 +96,35 @@ def save_gif(
             loop=0,
         )
     return Path(path)
+
+
+def _gif_frames(trace: Trace, frames: np.ndarray, title: str | None, trail_seconds: float | None) -> list[Any]:
+    """The GIF's frames, one palette image per sample index in ``frames``."""
+    from PIL import Image  # pillow: a dependency of matplotlib
+
+    fig = _figure(GIF_INCHES, GIF_DPI)
+    scene = _Scene(fig, trace, title=title, trail_seconds=trail_seconds, fontsize=7)
+    # One palette made of the colours drawn (an adaptive one merges the few pixels of a
+    # robot's colour away), no dithering: unchanged pixels stay equal between frames,
+    # which is what GIF compresses well.
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(_palette(scene.colours))
+    # Blitting: draw what never moves (axes, area, starts, legend) once, then for each
+    # frame paste it back and draw only the artists that move.
+    canvas = fig.canvas
+    for artist in scene.moving:
+        artist.set_animated(True)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for k in frames:
+        canvas.restore_region(background)
+        scene.show(int(k))
+        for artist in scene.moving:
+            fig.draw_artist(artist)
+        rgb = np.asarray(canvas.buffer_rgba())[..., :3]
+        images.append(Image.fromarray(rgb).quantize(palette=palette, dither=Image.Dither.NONE))
+    return images
 
 
 def _palette(robot_colours: list[tuple[float, ...]]) -> list[int]:
@@ -160,12 +164,22 @@ def _figure(inches: float, dpi: float) -> Any:
     return fig
 
 
+def _robot_colours(n: int) -> list[tuple[float, ...]]:
+    """A colour per robot: tab10 (tab20 beyond 8 robots) without its reds and greens,
+    which mean a target's state; repeated beyond 16 robots."""
+    from matplotlib import colormaps
+
+    name, skip = ("tab10", {2, 3}) if n <= 8 else ("tab20", {4, 5, 6, 7})
+    cmap = colormaps[name]
+    colours = [cmap(i) for i in range(cmap.N) if i not in skip]
+    return [colours[i % len(colours)] for i in range(n)]
+
+
 class _Scene:
     """The artists of one mission picture, built once; :meth:`show` moves them to a
     sample (so the GIF updates data instead of redrawing the axes for each frame)."""
 
     def __init__(self, fig: Any, trace: Trace, title: str | None, trail_seconds: float | None, fontsize: float) -> None:
-        from matplotlib import colormaps
         from matplotlib.lines import Line2D
         from matplotlib.patches import Patch, Rectangle
 
@@ -185,8 +199,7 @@ class _Scene:
         ax.set_xlim(*self._limits(0))
         ax.set_ylim(*self._limits(1))
 
-        cmap = colormaps["tab10" if n <= 10 else "tab20"]
-        self.colours = [cmap(i % cmap.N) for i in range(n)]
+        self.colours = _robot_colours(n)
         self.history, self.paths, self.ends = [], [], []
         for i, c in enumerate(self.colours):
             if self.trail is not None:
@@ -248,7 +261,8 @@ class _Scene:
     def show(self, k: int) -> None:
         """Move every artist to sample ``k``."""
         tr = self.trace
-        start = 0 if self.trail is None else int(np.searchsorted(tr.t, tr.t[k] - self.trail))
+        # (The nanosecond spares a sample lost to rounding: 7.000000000000001 - 2 s.)
+        start = 0 if self.trail is None else int(np.searchsorted(tr.t, tr.t[k] - self.trail - 1e-9))
         for i in range(tr.n_robots):
             # A robot lost is drawn up to the last sample it was alive.
             last = int(self.last_alive[k, i])

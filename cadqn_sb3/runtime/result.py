@@ -75,7 +75,7 @@ class MissionResult:
             "safety_holds": self.holds,
             "safety_intervention_share": round(self.intervention_share, 6),
             **{k: _jsonable(v) for k, v in self.containment.items()},
-            **self.diagnostics,
+            "diagnostics": self.diagnostics,
             "distance_m": [round(float(d), 6) for d in self.distance],
             "total_distance_m": round(float(self.distance.sum()), 6),
             "decisions": self.decisions,

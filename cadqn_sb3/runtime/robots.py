@@ -1,17 +1,19 @@
-"""Robot motion: unicycle kinematics with the paper's heading law and PI speed tracking,
-vectorised over robots.
+"""Robot motion: unicycle kinematics with the paper's heading law, and the PI controller
+that turns a moving reference point into the desired heading and speed; vectorised over
+robots.
 
 Kinematics (paper eq. 3): ``x' = v cos psi, y' = v sin psi, psi' = k (psi_d - psi)`` with
-``|psi'| <= omega_max`` and ``0 <= v <= v_max``. A planner gives each robot a *velocity
-command* (where to go and how fast, see :mod:`~cadqn_sb3.runtime.mission`); its angle is
-the desired heading ``psi_d`` and its length, scaled by ``max(0, cos(psi_d - psi))`` so a
-robot turns before it drives, the desired speed. The robot's speed tracks the desired
-speed through a PI controller with the paper's gains per control step (Kp = 0.2,
-Ki = 0.003): ``v += Kp e + Ki sum e`` with ``e = v_d - v``; the integral is frozen while
-the speed is saturated (anti-windup). So a robot cruises at its commanded speed between
-waypoints and slows only where its command does (a capture, a hold). Integration is
-semi-implicit Euler (heading first, then position), so the displacement of a step points
-along the new heading; the safety layer relies on that.
+``|psi'| <= omega_max`` and ``0 <= v <= v_max``. What the PI controls (the paper gives
+only Kp = 0.2 and Ki = 0.003): the robot's velocity toward its reference point, with the
+gains per control step as in a discrete controller run at ``dt`` --
+``u = r' + (Kp e + Ki sum e) / dt`` with ``e`` the gap to the reference and ``r'`` the
+reference's own velocity (feed-forward). The angle of ``u`` is the desired heading
+``psi_d``; its length, scaled by ``max(0, cos(psi_d - psi))`` so a robot turns before it
+drives, is the speed. So a robot cruises at its reference's pace between waypoints and
+slows only where the reference does (a capture, a hold). Anti-windup: the integral
+restarts with every new command and grows only while the speed is not saturated.
+Integration is semi-implicit Euler (heading first, then position), so the displacement
+of a step points along the new heading; the safety layer relies on that.
 """
 
 from dataclasses import dataclass
@@ -48,8 +50,8 @@ class MotionLimits:
 @dataclass
 class RobotStates:
     """Positions ``(N, 2)`` m, headings ``(N,)`` rad, speeds ``(N,)`` m/s, the PI
-    integral of the speed error ``(N,)``, and ``alive`` ``(N,)`` bool (a failed robot
-    stands still for the rest of the mission)."""
+    integral of the position error ``(N, 2)`` m, and ``alive`` ``(N,)`` bool (a failed
+    robot stands still for the rest of the mission)."""
 
     position: np.ndarray
     heading: np.ndarray
@@ -60,7 +62,19 @@ class RobotStates:
     @classmethod
     def at(cls, position: np.ndarray, heading: np.ndarray) -> "RobotStates":
         n = len(position)
-        return cls(np.array(position, float), np.array(heading, float), np.zeros(n), np.zeros(n), np.ones(n, dtype=bool))
+        return cls(np.array(position, float), np.array(heading, float), np.zeros(n), np.zeros((n, 2)), np.ones(n, dtype=bool))
+
+
+def pi_velocity(state: RobotStates, reference: np.ndarray, feed: np.ndarray, limits: MotionLimits) -> np.ndarray:
+    """``(N, 2)`` velocity commands toward ``reference`` (m) with feed-forward ``feed``
+    (m/s); updates the integral (frozen for robots whose command saturates)."""
+    error = reference - state.position
+    p = limits.kp * error
+    grown = state.integral + error
+    u = feed + (p + limits.ki * grown) / limits.dt
+    free = np.hypot(u[:, 0], u[:, 1]) < limits.v_max
+    state.integral = np.where(free[:, None], grown, state.integral)
+    return (feed + (p + limits.ki * state.integral) / limits.dt) * state.alive[:, None]
 
 
 def command_heading(state: RobotStates, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,20 +91,11 @@ def turn(state: RobotStates, psi_d: np.ndarray, limits: MotionLimits) -> None:
     state.heading = wrap_angle(state.heading + rate * limits.dt * state.alive)
 
 
-def desired_speed(state: RobotStates, psi_d: np.ndarray, command: np.ndarray, limits: MotionLimits) -> np.ndarray:
-    """The speed to track: the command, capped, scaled down while the heading is off."""
+def drive_speed(state: RobotStates, psi_d: np.ndarray, command: np.ndarray, limits: MotionLimits) -> np.ndarray:
+    """The speed of this step: the command, capped at ``v_max``, scaled down while the
+    heading is off; 0 for failed robots. Stored in ``state.speed``."""
     align = np.maximum(np.cos(psi_d - state.heading), 0.0)
-    return np.minimum(command, limits.v_max) * align * state.alive
-
-
-def track_speed(state: RobotStates, target: np.ndarray, limits: MotionLimits) -> np.ndarray:
-    """One PI step of every robot's speed toward ``target`` (m/s), in place; returns the
-    new speeds (0 for failed robots)."""
-    error = target - state.speed
-    raw = state.speed + limits.kp * error + limits.ki * (state.integral + error)
-    saturated = (raw > limits.v_max) | (raw < 0.0)
-    state.integral = np.where(saturated, state.integral, state.integral + error)
-    state.speed = np.clip(raw, 0.0, limits.v_max) * state.alive
+    state.speed = np.minimum(command, limits.v_max) * align * state.alive
     return state.speed
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import os
 import uuid
+import zipfile
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -289,7 +291,7 @@ def load_trace(path: str | Path) -> Trace:
         archive = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise
-    except (ValueError, OSError, EOFError) as e:
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
         raise ValueError(f"{path}: not a trace file (.npz) ({e})") from None
     if not isinstance(archive, np.lib.npyio.NpzFile):
         raise ValueError(f"{path}: not a trace file: expected an .npz archive, got a single array")
@@ -306,6 +308,8 @@ def load_trace(path: str | Path) -> Trace:
                 fields[key] = archive[key]
             except ValueError as e:  # an object array (needs pickle), refused
                 raise ValueError(f"{path}: {key}: cannot be read without unpickling ({e})") from None
+            except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:  # a damaged member
+                raise ValueError(f"{path}: not a trace file: {key} is damaged ({e})") from None
     try:
         return Trace(**fields)
     except ValueError as e:

@@ -8,7 +8,9 @@ third MRTs (need 2) except in the MRT-share study; the sensing-radius study uses
 MRT study's setting (90 x 90 m, 6 robots), as the supplement presents them together.
 """
 
-from cadqn_sb3.runtime.mission import MissionConfig
+from dataclasses import replace
+
+from cadqn_sb3.runtime.config import MissionConfig
 from cadqn_sb3.studies.conflict_study import ConflictStudy
 from cadqn_sb3.studies.mission_study import MissionStudy
 from cadqn_sb3.studies.study import Study
@@ -39,6 +41,16 @@ _STUDIES: list[Study] = [
         "cadqn_vs_coalition", "CA-DQN (no messages) vs coalition formation (messages)",
         "90x90 m, 15 targets, r_g 20 m, 30x30 m swarm box, 300 s, 100 runs: CA-DQN always faster, 100 % complete; coalition success rises with robots",
         COMPARISON, {"n_robots": SWARM_SIZES, "planner": ("cadqn", "coalition")}, 100, "robots",
+    ),
+    MissionStudy(
+        "safety_off", "CA-DQN alone (safety layer off) vs with the layer",
+        "not in the paper: the comparison setting, 50 runs, 3/6/10/15 robots; collisions and interventions show what the decision layer does without its net",
+        COMPARISON, {"n_robots": (3, 6, 10, 15), "safety": (False, True)}, 50, "robots",
+    ),
+    MissionStudy(
+        "coalition_comm", "Coalition formation with unlimited vs limited broadcasts",
+        "not in the paper: the comparison setting, 50 runs, 3/6/10/15 robots; a 30 m broadcast range beside the default (unlimited range); both lossless",
+        replace(COMPARISON, planner="coalition"), {"n_robots": (3, 6, 10, 15), "comm_range": (None, 30.0)}, 50, "robots",
     ),
     ConflictStudy(),
 ]

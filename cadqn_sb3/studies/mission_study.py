@@ -16,7 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from cadqn_sb3.runtime.mission import MissionConfig, run_mission
+from cadqn_sb3.planners import USES_POLICIES, make_planner
+from cadqn_sb3.runtime.config import MissionConfig
+from cadqn_sb3.runtime.mission import run_mission
 from cadqn_sb3.studies.figures import mission_figure
 from cadqn_sb3.studies.study import setting_label
 
@@ -60,8 +62,9 @@ class MissionStudy:
         return repr(self.config(setting))
 
     def run(self, setting: dict[str, Any], seed: int, resources: Any) -> dict[str, Any]:
-        """One mission; ``resources`` is the :class:`PolicyPair`."""
-        result = run_mission(self.config(setting), resources, seed).summary()
+        """One mission; ``resources`` is the :class:`PolicyPair` (for the planners that use it)."""
+        cfg = self.config(setting)
+        result = run_mission(cfg, make_planner(cfg.planner, resources if cfg.planner in USES_POLICIES else None), seed).summary()
         row = dict(result["config"])
         row.update({k: v for k, v in result.items() if k not in _SKIP})
         return row

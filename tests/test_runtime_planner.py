@@ -1,0 +1,102 @@
+"""The steppable mission and the planner interface: a scripted planner drives it through
+the protocol; the CA-DQN grid rule gives two robots that sense each other the same board."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cadqn_sb3.runtime import Commands, Mission, MissionConfig, Observation, Planner, PlannerSetup
+from cadqn_sb3.runtime.context_grid import assign_nodes, build_lattice
+
+CFG = MissionConfig(n_robots=3, n_targets=2, area=(50.0, 50.0), time_limit=20.0, safety=False)
+
+
+class ScriptedPlanner:
+    """Sends every robot to one fixed world point, and records what it was shown."""
+
+    keeps_swarm_box = False
+
+    def __init__(self, point):
+        self.point = np.asarray(point, float)
+        self.decisions = self.messages = 0
+        self.seen: list[Observation] = []
+
+    def reset(self, setup: PlannerSetup) -> None:
+        self.setup = setup
+
+    def decide(self, obs: Observation) -> Commands:
+        self.seen.append(obs)
+        n = len(obs.robots)
+        self.decisions += n
+        return Commands(np.repeat(self.point[None], n, axis=0), np.zeros(n, bool), np.full(n, obs.time + 5.0))
+
+    def diagnostics(self) -> dict:
+        return {"scripted": True}
+
+
+def test_a_scripted_planner_drives_the_mission_through_the_protocol():
+    planner = ScriptedPlanner([25.0, 25.0])
+    assert isinstance(planner, Planner)
+    mission = Mission(CFG, planner)
+    mission.reset(seed=0)
+    while not mission.done:
+        mission.step()
+    result = mission.result()
+    ticks = int(round(CFG.time_limit / CFG.decision_period))
+    assert len(planner.seen) == ticks and planner.seen[1].time == pytest.approx(CFG.decision_period)
+    assert planner.setup.starts.shape == (3, 2) and planner.setup.config is CFG
+    assert result.decisions == 3 * ticks and result.summary()["diagnostics"] == {"scripted": True}
+    # all three went to the point (no safety layer: they may overlap there)
+    assert np.hypot(*(result.trace.robots[-1] - [25.0, 25.0]).T).max() < 1.0
+    assert len(result.trace.t) == int(round(CFG.time_limit / CFG.dt)) + 1
+
+
+def test_stepping_before_reset_or_after_the_end_is_refused():
+    mission = Mission(CFG, ScriptedPlanner([1.0, 1.0]))
+    with pytest.raises(RuntimeError, match="reset"):
+        mission.step()
+    mission.reset(seed=1)
+    while not mission.done:
+        mission.step()
+    with pytest.raises(RuntimeError, match="mission is over"):
+        mission.step()
+
+
+def test_commands_of_the_wrong_shape_are_refused():
+    mission = Mission(CFG, ScriptedPlanner([1.0, 1.0]))
+    mission.reset(seed=1)
+    with pytest.raises(ValueError, match="commands must be"):
+        mission.command(Commands(np.zeros((2, 2)), np.zeros(2, bool), np.zeros(2)))
+
+
+def test_a_planner_that_keeps_the_box_never_leads_a_robot_out_of_it():
+    """A planner asking for a point far outside the box: the references stay in it."""
+    planner = ScriptedPlanner([49.0, 49.0])
+    planner.keeps_swarm_box = True
+    mission = Mission(CFG, planner)
+    mission.reset(seed=3)
+    while not mission.done:
+        mission.step()
+    assert mission.result().containment["box_violations"] == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(2, 6))
+def test_two_robots_that_sense_each_other_build_the_same_board(seed, n):
+    """Robots near (within 1 m of) distinct nodes of the HALE's lattice: whichever of two
+    robots that sense each other applies the rule, to itself and the neighbours it senses,
+    each gets the same node from both."""
+    rng = np.random.default_rng(seed)
+    hale = rng.uniform(20, 70, 2)
+    lattice = build_lattice(hale, 5, 4.5, 15.0, (90.0, 90.0))
+    nodes = rng.choice(len(lattice.positions), size=n, replace=False)
+    robots = lattice.positions[nodes] + rng.uniform(-1.0, 1.0, (n, 2))
+    near = np.hypot(*(robots[:, None] - robots[None]).transpose(2, 0, 1)) <= 10.0
+    views = {}
+    for k in range(n):
+        team = np.concatenate([[k], np.flatnonzero(near[k] & (np.arange(n) != k))])
+        views[k] = dict(zip(team.tolist(), assign_nodes(lattice, robots[team], team).tolist()))
+    for k in range(n):
+        for m in views[k]:
+            assert views[k][m] == views[m][m] == nodes[m]
