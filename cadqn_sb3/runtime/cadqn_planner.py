@@ -18,12 +18,13 @@ For each operational robot:
    (:mod:`~cadqn_sb3.runtime.search`).
 4. **Scenario-Identifier** (Algorithm 1) -> conflict (the 12-number state on the 2x2
    board) or conflict-free (the 2-number state, masked nodes).
-5. **right of way** (the masks): a move may not end within ``CLEARANCE`` of a sensed
-   neighbour, nor within ``CLEARANCE`` of a node that a neighbour of higher priority
-   (lower id) would step to next toward the goal the robot infers for it. Two robots that
-   could step onto one node are at most two spacings apart, which the default spacing
-   keeps inside the local sensor's range, so the lower-priority one sees the other and
-   gives way.
+5. **right of way** (the masks): a move may not end within ``CLEARANCE`` (safety
+   distance + ``CLEARANCE_MARGIN``) of a sensed neighbour or of its node, nor of any node
+   that a neighbour of higher priority could step to. Priority is the id order rotated
+   by one every tick (all robots count the ticks alike), so no robot is held back for
+   long. Two robots that could step onto one node are at most two spacings apart, which
+   the default spacing keeps inside the local sensor's range, so the lower-priority one
+   sees the other and gives way: no two robots ever choose one node.
 6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
    another; the chosen node is the robot's goal for the next tick (a lattice node as an
    offset from the HALE, so it moves with the swarm; a target node in the world).
@@ -47,7 +48,7 @@ from cadqn_sb3.runtime.search import SearchGoals, Sweep, spread_node, step_towar
 #: The HALE passes a sweep point when it comes this close, m.
 SWEEP_PASS_RADIUS = 5.0
 #: How far ahead of the HALE's progress along the sweep the search goal lies, m.
-SWEEP_LOOKAHEAD = 10.0
+SWEEP_LOOKAHEAD = 20.0
 #: How long the sweep's progress may stand still before it moves on regardless, s.
 SWEEP_PATIENCE = 10.0
 #: Share of the decision period in which a robot makes its move (it is on its node,
@@ -103,6 +104,7 @@ class CadqnPlanner:
 
     def decide(self, obs: Observation) -> Commands:
         cfg, mem = self.cfg, self.beliefs
+        self._tick = int(round(obs.time / cfg.decision_period))
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
         lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
@@ -163,7 +165,7 @@ class CadqnPlanner:
         if targets.size:
             mates = np.concatenate([[k], np.flatnonzero(obs.near[k] & ~failed)])
             cost = np.hypot(*(obs.robots[mates][:, None, :] - target_xy[None, :, :]).transpose(2, 0, 1))
-            forbidden = mem.seen_visit[k][np.ix_(targets, mates)].T
+            forbidden = mem.excluded(k, obs.time)[np.ix_(targets, mates)].T
             forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
             assigned = allocate(cost, mem.need[k, targets], forbidden)
             choice = {int(r): int(targets[a]) for r, a in zip(mates, assigned) if a >= 0}
@@ -215,16 +217,12 @@ class CadqnPlanner:
             return allowed
         avoid = [obs.robots[nb_ids], lattice.positions[[lattice.node(*cells[r]) for r in nb_ids]]]
         for r in nb_ids:
-            if r < k:  # higher priority: keep clear of where it is heading next
-                here, there = cells[r], goal_of(r)
-                for axis in (0, 1):
-                    step = (there[axis] > here[axis]) - (there[axis] < here[axis])
-                    if step:
-                        nxt = list(here)
-                        nxt[axis] += step
-                        g = lattice.node(*nxt)
-                        if g >= 0:
-                            avoid.append(positions[g][None, :])
+            if self._rank(r) < self._rank(k):  # higher priority: keep clear of every node it can step to
+                here = cells[r]
+                for dx, dy in MOVES[:4]:
+                    g = lattice.node(here[0] + int(dx), here[1] + int(dy))
+                    if g >= 0:
+                        avoid.append(positions[g][None, :])
         avoid = np.concatenate(avoid)
         for a in range(N_ACTIONS):
             if a == _STAY:
@@ -233,6 +231,11 @@ class CadqnPlanner:
             if np.any(np.hypot(*(avoid - point).T) < self.clearance):
                 allowed[a] = False
         return allowed
+
+    def _rank(self, r: int) -> int:
+        """Robot ``r``'s priority this tick (0 first): ids in order, rotating by one each
+        tick, so no robot is held back for long (every robot counts the ticks alike)."""
+        return (r - self._tick) % self.cfg.n_robots
 
     def _measure_agreement(self, plans: dict) -> None:
         """Add this tick's board pairs to the state-agreement counts."""

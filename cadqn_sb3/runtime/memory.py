@@ -30,8 +30,9 @@ class Beliefs:
 
     ``known``/``position``/``need``: the targets it has sensed, where and how much need
     it last read; ``visited``: targets it visited itself; ``seen_visit[k, j, m]``: robot
-    ``k`` inferred that robot ``m`` has visited target ``j`` or will not (see
-    :meth:`remember`); ``gave_up_until``: until when it leaves a target it could not
+    ``k`` inferred that robot ``m`` has visited target ``j`` (see :meth:`remember`);
+    ``passed_until[k, j, m]``: until when ``k`` presumes that ``m``, which its allocation
+    gave ``j`` but which did not take it, will not; ``gave_up_until``: until when it leaves a target it could not
     reach; ``waiting[k]``: since when each (target, robot) pair has stood in ``k``'s
     allocation; ``stillness``: which neighbours it has watched stand still (presumed
     failed).
@@ -42,6 +43,7 @@ class Beliefs:
     need: np.ndarray
     visited: np.ndarray
     seen_visit: np.ndarray
+    passed_until: np.ndarray
     gave_up_until: np.ndarray
     stillness: StillnessTracker
     waiting: list[dict[tuple[int, int], float]] = field(default_factory=list)
@@ -56,6 +58,7 @@ class Beliefs:
             np.zeros((n, m), np.int64),
             np.zeros((n, m), bool),
             np.zeros((n, m, n), bool),
+            np.zeros((n, m, n)),
             np.zeros((n, m)),
             StillnessTracker(n, robots, FAIL_DETECT_TIME),
             [{} for _ in range(n)],
@@ -95,14 +98,19 @@ class Beliefs:
         for v in visits:
             self.visited[v.robot, v.target] = True
 
+    def excluded(self, k: int, time: float) -> np.ndarray:
+        """``(M, N)`` bool: the (target, robot) pairs robot ``k`` leaves out of its
+        allocation: visits it saw, and neighbours it presumes will not take a target."""
+        return self.seen_visit[k] | (self.passed_until[k] > time)
+
     def presumed_failed(self, time: float) -> np.ndarray:
         """``(N, N)`` bool: the neighbours each robot presumes failed."""
         return self.stillness.presumed_failed(time)
 
     def note_allocation(self, k: int, choice: dict[int, int], time: float) -> None:
         """Robot ``k``'s allocation gave target ``choice[r]`` to robot ``r``. A neighbour
-        that has not taken its target within ``YIELD_TIME`` is presumed not to (it may
-        have visited it unseen); a target ``k`` has given itself for ``GIVE_UP_TIME + k``
+        that has not taken its target within ``YIELD_TIME`` is presumed, for
+        ``DEFER_TIME``, not to (it may have visited it unseen, or be held off); a target ``k`` has given itself for ``GIVE_UP_TIME + k``
         s without reaching it, it leaves alone for ``DEFER_TIME`` (two robots whose noisy
         estimates each make themselves the nearer can hold each other off a target, and a
         failed robot standing on a target makes it unreachable; staggering the patience
@@ -112,7 +120,7 @@ class Beliefs:
         for r, j in choice.items():
             now[(j, r)] = started.get((j, r), time)
             if r != k and time - now[(j, r)] >= YIELD_TIME:
-                self.seen_visit[k, j, r] = True
+                self.passed_until[k, j, r] = time + DEFER_TIME
             elif r == k and time - now[(j, r)] >= GIVE_UP_TIME + k:
                 self.gave_up_until[k, j] = time + DEFER_TIME
         self.waiting[k] = now

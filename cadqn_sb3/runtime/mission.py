@@ -15,7 +15,9 @@ constant rate and stays there (in the HALE's frame for grid nodes, which move wi
 swarm; in the world for targets). The PI controller turns the reference into the
 velocity command, heading and speed (:mod:`~cadqn_sb3.runtime.robots`). A planner that keeps the swarm box has every
 reference bounded by the box (shrunk by ``BOX_MARGIN``) and the area, so no command
-leads a robot out of either; the safety layer's detours respect both too.
+leads a robot out of either; the safety layer's detours respect both too; and no
+robot's step crosses the area's edge or the box's (a fence in the motion controller:
+a robot turning onto its reference would otherwise swing out).
 """
 
 import math
@@ -27,7 +29,7 @@ from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime.memory import FAIL_DETECT_TIME
 from cadqn_sb3.runtime.planner import Commands, Observation, Planner, PlannerSetup
 from cadqn_sb3.runtime.result import MissionResult
-from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, pi_velocity, turn
+from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, fence, pi_velocity, turn
 from cadqn_sb3.runtime.safety import SafetyLayer
 from cadqn_sb3.runtime.search import sweep_path
 from cadqn_sb3.runtime.sensors import StillnessTracker, sense_neighbours, sense_targets
@@ -37,6 +39,10 @@ from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
 #: How far inside the swarm box's edge and the area's edge reference points stay, m.
 BOX_MARGIN = 0.5
 AREA_MARGIN = 0.5
+#: How far beyond the swarm box's half side the HALE lets a robot fall behind, m.
+HALE_TETHER = 0.9
+#: How far beyond the swarm box's edge a robot's own step may take it, m.
+FENCE_SLACK = 0.1
 #: How far inside the area the HALE keeps the grid's outer nodes, m (room for a robot
 #: on an edge node to turn without crossing the area's edge).
 GRID_INSET = 1.5
@@ -167,13 +173,15 @@ class Mission:
         if self.safety is not None:
             speed = self.safety.limit(robots.position, robots.heading, speed)
             robots.speed = speed
+        speed = fence(robots, speed, *self._fence(), cfg.dt)
         self.distance += advance(robots, speed, cfg.motion)
         self.robot_steps += int(robots.alive.sum())
         self.step_index += 1
         self.time = round(self.step_index * cfg.dt, 9)
         self._apply_failures()
         self.hale_watch.update(self.time, robots.position, np.ones((1, cfg.n_robots), dtype=bool))
-        self.hale.step(robots.position, ~self.hale_watch.presumed_failed(self.time)[0], cfg.dt)
+        tether = cfg.swarm_radius + HALE_TETHER if self.planner.keeps_swarm_box else None
+        self.hale.step(robots.position, ~self.hale_watch.presumed_failed(self.time)[0], cfg.dt, tether)
         self._new_visits += self.targets.capture(self.time, robots.position, self.capacity, cfg.capture_radius, robots.alive)
         self._count_collisions()
         self._record()
@@ -199,6 +207,20 @@ class Mission:
         hi = np.broadcast_to(np.asarray(cfg.area, float) - AREA_MARGIN, (n, 2)).copy()
         if self.planner.keeps_swarm_box:
             half = cfg.swarm_radius - BOX_MARGIN
+            lo = np.maximum(lo, self.hale.position - half)
+            hi = np.minimum(hi, self.hale.position + half)
+        return lo, hi
+
+    def _fence(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(N, 2)`` corners no robot's step may cross: the area, and for a planner that
+        keeps the swarm box the box widened by ``FENCE_SLACK`` (the HALE moves after the
+        robots, by at most the search pace times ``dt``: a robot on the fence is then still
+        within the box's 1 m tolerance)."""
+        cfg, n = self.config, self.config.n_robots
+        lo = np.zeros((n, 2))
+        hi = np.broadcast_to(np.asarray(cfg.area, float), (n, 2)).copy()
+        if self.planner.keeps_swarm_box:
+            half = cfg.swarm_radius + FENCE_SLACK
             lo = np.maximum(lo, self.hale.position - half)
             hi = np.minimum(hi, self.hale.position + half)
         return lo, hi

@@ -99,6 +99,24 @@ def drive_speed(state: RobotStates, psi_d: np.ndarray, command: np.ndarray, limi
     return state.speed
 
 
+def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray, dt: float) -> np.ndarray:
+    """Speeds cut so that no step carries a robot further out of its box ``[lo, hi]``
+    (``(N, 2)`` corners): a step that would cross an edge stops at it, and a robot already
+    outside may only move back in along that axis. Stored in ``state.speed``."""
+    d = np.stack([np.cos(state.heading), np.sin(state.heading)], axis=1)
+    step = speed[:, None] * dt * d
+    nxt = state.position + step
+    # the largest share of the step that stays inside (or gets no further out) on each axis
+    share = np.ones_like(step)
+    out_lo = (nxt < lo) & (step < 0)
+    out_hi = (nxt > hi) & (step > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(out_lo, np.clip((lo - state.position) / step, 0.0, 1.0), share)
+        share = np.where(out_hi, np.clip((hi - state.position) / step, 0.0, 1.0), share)
+    state.speed = speed * share.min(axis=1)
+    return state.speed
+
+
 def advance(state: RobotStates, speed: np.ndarray, limits: MotionLimits) -> np.ndarray:
     """Move the robots ``speed * dt`` along their headings, in place; returns the step lengths."""
     step = speed * limits.dt
