@@ -8,6 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 import yaml
 from stable_baselines3 import DQN
 
@@ -148,6 +149,41 @@ def test_an_export_that_would_disagree_with_torch_writes_nothing(checkpoint, tmp
     with pytest.raises(ValueError, match="the numpy policy differs from the torch network"):
         export_checkpoint(checkpoint, tmp_path / "out" / "policy")
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_a_correct_network_with_large_q_values_exports(tmp_path):
+    # float32 rounding grows with |Q|: this network's numpy and torch outputs differ by
+    # ~4e-5 (the 1e-5 absolute bound refused it), about 1e-6 of its largest |Q|.
+    path = make_checkpoint(tmp_path / "model.zip", seed=1)
+    model = DQN.load(path, device="cpu")
+    body = model.policy.q_net.q_net
+    with th.no_grad():
+        for weights in body.parameters():
+            weights.mul_(3.0)
+        body.output.weight.mul_(30.0)
+    model.save(path)
+    written = export_checkpoint(path, tmp_path / "policy", onnx=True)
+    probe = policy_export.probe_inputs(17)
+    expected = policy_export.torch_output(body, probe)
+    gap = np.abs(load(written.header).q_values(probe) - expected).max()
+    assert np.abs(expected).max() > 10 and gap > policy_export.TOLERANCE  # the case the absolute bound failed
+    assert gap <= policy_export.agreement_bound(expected)
+
+
+@pytest.mark.parametrize(
+    "scale, gap, accepted",
+    [(1.0, 0.9e-5, True), (1.0, 2e-5, False), (0.1, 2e-5, False), (50.0, 4.74e-5, True), (50.0, 6e-4, False)],
+)
+def test_the_agreement_bound_is_1e_5_relative_to_the_q_scale_floored_at_one(scale, gap, accepted):
+    expected = np.full((4, 5), scale, np.float32)
+    expected[0, 0] = -scale
+    got = expected.copy()
+    got[1, 2] += gap
+    if accepted:
+        policy_export.check_agreement(expected, got, "the numpy policy")
+    else:
+        with pytest.raises(ValueError, match=r"differs from the torch network by .* x max\(1, max\|Q\|\)"):
+            policy_export.check_agreement(expected, got, "the numpy policy")
 
 
 def test_re_export_replaces_the_files_and_leaves_no_temporary_files(checkpoint, tmp_path):

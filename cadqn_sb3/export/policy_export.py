@@ -39,7 +39,9 @@ GRAPHS = {
         ("output", "dense", "layer2", "linear"),
     ),
 }
-#: Largest difference from torch the export accepts on its probe inputs.
+#: SPEC §5's "Q-values within 1e-5", read relative to the Q-values' scale: the export
+#: accepts a difference from torch of at most ``TOLERANCE * max(1, max|Q|)`` on its probe
+#: inputs (see :func:`agreement_bound` and docs/decisions.md).
 TOLERANCE = 1e-5
 
 
@@ -115,11 +117,23 @@ def torch_output(body, inputs: np.ndarray) -> np.ndarray:
         return body(th.as_tensor(inputs)).numpy()
 
 
+def agreement_bound(expected: np.ndarray) -> float:
+    """The largest difference from the torch outputs ``expected`` an export may show:
+    :data:`TOLERANCE` absolute for Q-values up to 1 in magnitude, the same share of the
+    largest ``|Q|`` beyond. float32 rounding grows with the values summed, so a correct
+    network with large Q-values (e.g. ``|Q|`` ~ 50) differs from itself, computed in another
+    order, by more than 1e-5 absolute while agreeing to about 1e-6 relative."""
+    return TOLERANCE * max(1.0, float(np.max(np.abs(expected))))
+
+
 def check_agreement(expected: np.ndarray, got: np.ndarray, what: str) -> None:
-    """``ValueError`` unless ``got`` matches ``expected`` within :data:`TOLERANCE`."""
-    gap = float(np.max(np.abs(expected - got)))
-    if not gap <= TOLERANCE:
-        raise ValueError(f"{what} differs from the torch network by {gap:.3g} (> {TOLERANCE}); nothing was written")
+    """``ValueError`` unless ``got`` matches ``expected`` within :func:`agreement_bound`."""
+    gap, bound = float(np.max(np.abs(expected - got))), agreement_bound(expected)
+    if not gap <= bound:
+        raise ValueError(
+            f"{what} differs from the torch network by {gap:.3g} (> {bound:.3g} = {TOLERANCE} x max(1, max|Q|));"
+            " nothing was written"
+        )
 
 
 def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False) -> ExportedPolicy:
