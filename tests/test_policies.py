@@ -19,6 +19,7 @@ from cadqn_sb3.policies import (
     apply_mask,
     build_network,
 )
+from cadqn_sb3.policies.networks import fit_widths
 from cadqn_sb3.training import MaskedDictReplayBuffer
 
 
@@ -148,6 +149,39 @@ def test_widths_are_settings():
     net = model.policy.q_net.q_net
     assert (net.layer1.out_features, net.layer2.out_features, net.layer3.out_features, net.layer5.out_features) == (16, 8, 4, 2)
     assert net.head == "softmax" and net.layer1.bias is None
+
+
+@pytest.mark.parametrize(
+    "architecture, net_arch, widths",
+    [
+        ("conflict", [64, 64], [64, 64, 64, 64]),  # rl-zoo's DQN sampler: "small"
+        ("conflict", [400, 300], [400, 300, 300, 300]),  # "big"
+        ("conflict", [8, 7, 6, 5], [8, 7, 6, 5]),
+        ("conflict", [32], [32, 32, 32, 32]),
+        ("conflict_free", [256, 256], [256, 256]),
+        ("conflict_free", [16], [16, 16]),
+    ],
+)
+def test_a_shorter_net_arch_is_filled_up_with_its_last_width(architecture, net_arch, widths):
+    assert fit_widths(architecture, net_arch) == widths
+
+
+@pytest.mark.parametrize(
+    "architecture, net_arch",
+    [("conflict", [8, 8, 8, 8, 8]), ("conflict_free", [256, 256, 256]), ("conflict", []), ("conflict", [8, 0]),
+     ("conflict", [8.5]), ("conflict", [True])],
+)
+def test_an_unusable_net_arch_is_refused_naming_what_is_valid(architecture, net_arch):
+    with pytest.raises(ValueError, match="positive integer widths"):
+        fit_widths(architecture, net_arch)
+
+
+def test_the_samplers_two_widths_build_and_reload_as_the_full_conflict_network(tmp_path):
+    model = DQN(ConflictPolicy, gym.make("CADQN-Conflict-v0"), policy_kwargs=dict(net_arch=[64, 64]), buffer_size=100)
+    net = model.policy.q_net.q_net
+    assert (net.layer1.out_features, net.layer3.out_features, net.layer5.out_features) == (64, 64, 64)
+    model.save(tmp_path / "model.zip")
+    assert DQN.load(tmp_path / "model.zip").policy.net_arch == [64, 64, 64, 64]
 
 
 LOAD_SCRIPT = """

@@ -21,7 +21,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
 from torch import nn
 
-from cadqn_sb3.policies.networks import build_network
+from cadqn_sb3.policies.networks import build_network, fit_widths
 
 #: Q-value given to forbidden actions: far below any return, finite so no NaN arises.
 MASKED_Q = -1e8
@@ -97,7 +97,9 @@ class CADQNPolicy(DQNPolicy):
     """DQN policy with a CA-DQN network and action masking (see the module docstring).
 
     :param net_arch: hidden widths — 4 for the conflict network (layers 1, 2, 3, 5),
-        2 for the conflict-free network.
+        2 for the conflict-free network; a shorter list is filled up with its last width
+        (:func:`~cadqn_sb3.policies.networks.fit_widths`), so rl-zoo's ``-optimize``
+        proposals such as ``[64, 64]`` fit either network.
     :param architecture: ``"conflict"`` or ``"conflict_free"``.
     :param head: ``"linear"`` or ``"softmax"``.
     :param bias: whether the layers have biases.
@@ -132,7 +134,7 @@ class CADQNPolicy(DQNPolicy):
             observation_space,
             action_space,
             lr_schedule,
-            list(net_arch) if net_arch is not None else list(self.default_net_arch),
+            fit_widths(self.architecture, net_arch if net_arch is not None else self.default_net_arch),
             activation_fn,
             features_extractor_class,
             features_extractor_kwargs,

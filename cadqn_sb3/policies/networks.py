@@ -60,6 +60,24 @@ def _head(logits: th.Tensor, head: str) -> th.Tensor:
     return th.softmax(logits, dim=-1) if head == "softmax" else logits
 
 
+def fit_widths(architecture: str, net_arch: list[int]) -> list[int]:
+    """``net_arch`` as the hidden widths of ``architecture``: a shorter list is filled up
+    with its last width (``[64, 64]`` -> ``[64, 64, 64, 64]`` for the conflict network,
+    ``[400, 300]`` -> ``[400, 300, 300, 300]``), so that the generic two-layer sizes that
+    rl-zoo's DQN search space proposes (``-optimize``) build a network; a list with more
+    widths than the network has hidden layers, an empty one or a width < 1 is a
+    ``ValueError`` naming what is valid."""
+    if architecture not in ARCHITECTURES:
+        raise ValueError(f"architecture must be one of {ARCHITECTURES}, got {architecture!r}")
+    widths, n = list(net_arch), N_WIDTHS[architecture]
+    if not 1 <= len(widths) <= n or any(isinstance(w, bool) or int(w) != w or w < 1 for w in widths):
+        raise ValueError(
+            f"net_arch for the {architecture} network must be 1 to {n} positive integer widths "
+            f"(a shorter list is filled up with its last width), got {net_arch}"
+        )
+    return [int(w) for w in widths] + [int(widths[-1])] * (n - len(widths))
+
+
 def build_network(
     architecture: str, n_inputs: int, widths: list[int], n_actions: int = 5, head: str = "linear", bias: bool = True
 ) -> nn.Module:
