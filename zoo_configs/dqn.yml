@@ -1,6 +1,11 @@
 # rl-baselines3-zoo hyperparameters for CA-DQN (use with --gym-packages cadqn_sb3).
-# Values are SB3 DQN constructor kwargs verbatim. The conflict curriculum's later stages
-# live in zoo_configs/dqn_conflict_3.yml and zoo_configs/dqn_conflict_mixed.yml.
+# Values are SB3 DQN constructor kwargs verbatim. One entry per env serves every stage of
+# the conflict curriculum: scripts/train_curriculum.sh sets each stage's robots, budget and
+# starting model on the command line (see the CADQN-Conflict-v0 entry).
+# monitor_kwargs: the Monitor CSV records each episode's is_success (both envs put it in
+# the final info), so `python -m rl_zoo3.plots.plot_train ... -y success` has data.
+# Installed from a wheel, this file is cadqn_sb3/zoo_configs/dqn.yml inside the package
+# (python -c "import cadqn_sb3; print(cadqn_sb3.zoo_config())").
 
 CADQN-ConflictFree-v0:
   n_timesteps: !!float 3e4
@@ -17,6 +22,7 @@ CADQN-ConflictFree-v0:
   gradient_steps: 1
   exploration_fraction: 0.3
   exploration_final_eps: 0.05
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   callback:
     - cadqn_sb3.training.EpisodeMetricsCallback
 
@@ -51,6 +57,7 @@ CADQN-Conflict-v0:
   gradient_steps: 1
   exploration_fraction: 0.3
   exploration_final_eps: 0.02
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   callback:
     - cadqn_sb3.training.SelfPlayCallback
     - cadqn_sb3.training.EpisodeMetricsCallback

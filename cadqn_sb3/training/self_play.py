@@ -1,9 +1,11 @@
 """Self-play: every teammate in the conflict env acts with the Q-network being trained."""
 
+import sys
+
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from stable_baselines3.dqn import DQN
 
 
@@ -38,28 +40,52 @@ class SelfPlayCallback(BaseCallback):
     ``best_model.zip`` score the policy playing every robot. Envs without
     ``set_teammate_policy`` (e.g. the conflict-free game) are left alone. The teammates
     share the network instance, so this needs in-process envs (``DummyVecEnv``,
-    rl-zoo's default).
+    rl-zoo's default): with subprocess envs (``--vec-env subproc``) it stops training
+    before the first step with one line on stderr and ``SystemExit(2)``, as the live
+    network cannot be shared with another process.
 
     :param explore: training teammates explore ε-greedily (over available actions) with
         the model's current ε, as the presented robot does.
+    :param verbose: 1 (default) prints one line at the start of training saying which
+        envs got the live network and that evaluations score self-play; 0 is silent.
     """
 
-    def __init__(self, explore: bool = True, verbose: int = 0):
+    def __init__(self, explore: bool = True, verbose: int = 1):
         super().__init__(verbose)
         self.explore = explore
 
     def _on_training_start(self) -> None:
         seed = None if self.model.seed is None else self.model.seed + 7919
-        self._hand_over(self.training_env, LiveNetworkTeammates(self.model, self.explore, seed))
-        for eval_env in _eval_envs(self.locals.get("callback")):
+        trained = self._hand_over(self.training_env, LiveNetworkTeammates(self.model, self.explore, seed))
+        evaluated = sum(
             self._hand_over(eval_env, LiveNetworkTeammates(self.model, explore=False))
+            for eval_env in _eval_envs(self.locals.get("callback"))
+        )
+        if self.verbose and trained:
+            # say what the run's evaluations score, as rl_zoo3.enjoy scores something else
+            print(
+                f"self-play: {trained} training env(s) drive the teammates with the live Q-network"
+                f"{' (epsilon-greedy)' if self.explore else ''}; {evaluated} evaluation env(s) score every robot"
+                " greedy on it, as `cadqn evaluate` does"
+            )
 
-    def _hand_over(self, env: VecEnv, teammates: LiveNetworkTeammates) -> None:
+    def _hand_over(self, env: VecEnv, teammates: LiveNetworkTeammates) -> int:
+        """Set ``teammates`` in every env of ``env`` that has teammates; how many envs that was."""
         if not env.has_attr("set_teammate_policy"):
-            return
+            return 0
+        base = env
+        while isinstance(base, VecEnvWrapper):
+            base = base.venv
+        if not isinstance(base, DummyVecEnv):
+            # a usage error of the command (rl-zoo's --vec-env), not a bug: one line, exit 2
+            print(
+                f"SelfPlayCallback: the teammates act with the live Q-network being trained, which cannot be shared "
+                f"with the worker processes of {type(base).__name__}; use in-process envs (--vec-env dummy, the default)",
+                file=sys.stderr,
+            )
+            raise SystemExit(2)
         env.env_method("set_teammate_policy", teammates)
-        if self.verbose:
-            print(f"self-play: {env.num_envs} env(s) drive teammates with the live Q-network (explore={teammates.explore})")
+        return env.num_envs
 
     def _on_step(self) -> bool:
         return True
