@@ -61,7 +61,7 @@ def test_render_rgb_array_is_a_uint8_image(n):
         image = env.render()
         assert isinstance(image, np.ndarray)
         assert image.dtype == np.uint8
-        assert image.ndim == 3 and image.shape[2] == 3 and image.shape[0] == image.shape[1] > 0
+        assert image.ndim == 3 and image.shape[2] == 3 and image.shape[0] > image.shape[1] > 0  # legend below
 
 
 def test_render_changes_when_a_robot_moves():

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 import cadqn_sb3
 from cadqn_sb3.core import MOVES, Action
 from cadqn_sb3.envs import ConflictFreeEnv, shortest_path_length
+from cadqn_sb3.envs.rendering import ROBOT_COLOURS
 
 ENV_ID = cadqn_sb3.CONFLICT_FREE_ENV_ID
 
@@ -103,8 +104,9 @@ def test_render_rgb_array_is_a_uint8_image_of_the_grid(grid_size):
     u = env.unwrapped
     assert isinstance(image, np.ndarray) and image.dtype == np.uint8
     assert image.ndim == 3 and image.shape[2] == 3
-    cell = image.shape[0] // u.height
-    assert cell > 0 and image.shape[:2] == (u.height * cell, u.width * cell)
+    grid = image[: u.height * 64, : u.width * 64]  # 64 pixels a cell, the legend below
+    assert image.shape[0] > u.height * 64 and image.shape[1] >= u.width * 64
+    assert (grid[32::64, 32::64] == ROBOT_COLOURS[0]).all(axis=-1).sum() == 1  # the robot's cell centre
 
 
 # -- reward and episode end ------------------------------------------------------------------

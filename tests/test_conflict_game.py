@@ -281,7 +281,7 @@ def test_render_rgb_array_is_an_image():
     image = game.render()
     assert image.dtype == np.uint8
     assert image.ndim == 3 and image.shape[2] == 3
-    assert image.shape[0] == image.shape[1] > 0
+    assert image.shape[:2] == (4 * 64 + 96, 4 * 64)  # the 4x4 neighbourhood above a legend band
 
 
 def test_render_without_mode_returns_none():
@@ -315,7 +315,7 @@ def test_bool_max_steps_is_rejected_by_name():
         ConflictGame(2, max_steps=True)
 
 
-@pytest.mark.parametrize("render_mode", ["human", "rgb", ""])
+@pytest.mark.parametrize("render_mode", ["humans", "rgb", ""])
 def test_bad_render_mode_is_rejected_by_name(render_mode):
     with pytest.raises(ValueError, match="render_mode"):
         ConflictGame(2, render_mode=render_mode)

@@ -83,6 +83,9 @@ class ConflictEnv(gym.Env):
             raise ValueError(f"n_robots must be an integer in 2..4 or a non-empty list of them, got {n_robots!r}")
         self.robot_counts = tuple(sorted({check_n_robots(n) for n in counts}))
         self.obs_mode = check_obs_mode(obs_mode)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            # the game also has "human" (PettingZoo's render test); this view keeps Gymnasium's pair
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
         self.games = {n: ConflictGame(n, max_steps=None, render_mode=render_mode) for n in self.robot_counts}
         self.observation_space = spaces.Dict(

@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cadqn_sb3.core import FREE_STATE_SIZE, MOVES, N_ACTIONS, conflict_free_state, move_mask
-from cadqn_sb3.envs.rendering import BLOCKED, ROBOT_COLOURS, GridCanvas, ansi_grid
+from cadqn_sb3.envs.rendering import BLOCKED, ROBOT_COLOURS, GridCanvas, ansi_grid, with_legend
 
 STEP_REWARD = -0.1
 TARGET_REWARD = 1.0
@@ -182,10 +182,14 @@ class ConflictFreeEnv(gym.Env):
         return ansi_grid(self.width, self.height, glyphs)
 
     def render_rgb(self) -> np.ndarray:
-        """RGB picture: masked nodes dark, the target an outline, the robot a square."""
+        """RGB picture of the grid (64 pixels a cell) above its legend: masked nodes dark,
+        the target an outline, the robot a square (320 x 384 pixels on the 5x5 grid)."""
         canvas = GridCanvas(self.width, self.height)
         for x, y in self.blocked:
             canvas.fill(x, y, BLOCKED)
         canvas.ring(*self.target, ROBOT_COLOURS[0])
-        canvas.fill(*self.position, ROBOT_COLOURS[0], inset=8)
-        return canvas.image
+        canvas.fill(*self.position, ROBOT_COLOURS[0], inset=16)
+        return with_legend(
+            canvas.image,
+            [("square", ROBOT_COLOURS[0], "ROBOT"), ("ring", ROBOT_COLOURS[0], "TARGET"), ("cell", BLOCKED, "MASKED NODE")],
+        )

@@ -9,7 +9,7 @@ from pettingzoo import ParallelEnv
 from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, N_ACTIONS, conflict_states, has_collision
 from cadqn_sb3.envs.conflict_board import MAX_ROBOTS, MIN_ROBOTS, NEXT_NODE, NODE_MASK
 from cadqn_sb3.envs.conflict_instances import TARGET_COORDS, ConflictInstance, sample_instance
-from cadqn_sb3.envs.rendering import ROBOT_COLOURS, BOARD, GridCanvas, ansi_grid
+from cadqn_sb3.envs.rendering import BOARD, ICON, ROBOT_COLOURS, GridCanvas, ansi_grid, with_legend
 
 STEP_REWARD = -0.1
 SUCCESS_REWARD = 1.0 + STEP_REWARD  # +0.9: the best return of a game
@@ -63,14 +63,16 @@ class ConflictGame(ParallelEnv):
 
     ## Arguments
 
-    ``n_robots`` (2-4), ``max_steps`` (default 20), ``render_mode`` (``"ansi"``, ``"rgb_array"``).
+    ``n_robots`` (2-4), ``max_steps`` (default 20), ``render_mode``: ``"human"`` (prints the
+    text picture on every reset and step; ``render()`` prints it and returns None),
+    ``"ansi"`` (``render()`` returns it) or ``"rgb_array"`` (a picture with a legend).
 
     ## Version History
 
     * v0: initial version.
     """
 
-    metadata = {"name": "cadqn_conflict_v0", "render_modes": ["ansi", "rgb_array"], "render_fps": 2}
+    metadata = {"name": "cadqn_conflict_v0", "render_modes": ["human", "ansi", "rgb_array"], "render_fps": 2}
 
     def __init__(self, n_robots: int = 2, max_steps: int | None = DEFAULT_MAX_STEPS, render_mode: str | None = None):
         self.n_robots = check_n_robots(n_robots)
@@ -154,6 +156,8 @@ class ConflictGame(ParallelEnv):
             if instance.n_robots != self.n_robots:
                 raise ValueError(f"instance has {instance.n_robots} robots, this game has n_robots={self.n_robots}")
         self.begin(instance)
+        if self.render_mode == "human":
+            self.render()
         return self._get_obs(), self._get_infos()
 
     def begin(self, instance: ConflictInstance) -> None:
@@ -206,12 +210,17 @@ class ConflictGame(ParallelEnv):
         truncs = {a: truncated for a in agents}
         if terminated or truncated:
             self.agents = []
+        if self.render_mode == "human":
+            self.render()
         return obs, rewards, terms, truncs, infos
 
     # -- pictures ------------------------------------------------------------------
 
     def render(self):
         if self.render_mode is None or self.instance is None:
+            return None
+        if self.render_mode == "human":
+            print(self.render_ansi())
             return None
         return self.render_ansi() if self.render_mode == "ansi" else self.render_rgb()
 
@@ -229,8 +238,9 @@ class ConflictGame(ParallelEnv):
         return ansi_grid(span, span, glyphs, origin=(lo, lo))
 
     def render_rgb(self) -> np.ndarray:
-        """RGB picture: white board cells, robots as filled squares, goals as outlines,
-        targets as dots, each in its robot's colour."""
+        """RGB picture of the 4x4 neighbourhood (64 pixels a cell) above its legend: white
+        board cells, robots as filled squares, goals as outlines, targets as dots, each in
+        its robot's colour (256 x 352 pixels, width x height)."""
         lo, span = TARGET_COORDS[0], len(TARGET_COORDS)
         canvas = GridCanvas(span, span, origin=(lo, lo))
         for x, y in CLOCKWISE:
@@ -240,10 +250,14 @@ class ConflictGame(ParallelEnv):
             gx, gy = CLOCKWISE[self.instance.goals[i]]
             canvas.ring(gx, gy, colour)
             px, py = self.positions[i]
-            canvas.fill(px, py, colour, inset=8)
+            canvas.fill(px, py, colour, inset=16)
             tx, ty = self.instance.targets[i]
-            canvas.dot(tx, ty, colour, radius=4)
-        return canvas.image
+            canvas.dot(tx, ty, colour, radius=8)
+        return with_legend(
+            canvas.image,
+            [("square", ICON, f"ROBOT {{{self.n_robots}}}"), ("ring", ICON, "ITS GOAL NODE"),
+             ("dot", ICON, "ITS TARGET"), ("cell", BOARD, "BOARD")],
+        )
 
     def close(self) -> None:
         pass
