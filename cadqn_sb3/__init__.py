@@ -5,12 +5,26 @@ Gymnasium. The swarm runtime (:mod:`cadqn_sb3.runtime`) needs numpy only, so
 registration is skipped where Gymnasium is not installed (e.g. on a robot computer).
 """
 
+from pathlib import Path
+
 __version__ = "0.1.0"
 
 CONFLICT_ENV_ID = "CADQN-Conflict-v0"
 CONFLICT_FREE_ENV_ID = "CADQN-ConflictFree-v0"
 CONFLICT_MAX_STEPS = 20
 CONFLICT_FREE_MAX_STEPS = 40
+
+
+def zoo_config(name: str = "dqn.yml") -> Path:
+    """The path of a shipped rl-zoo hyperparameter file, for ``rl_zoo3.train -conf``:
+    ``zoo_configs/<name>`` of the repository, inside the package when installed from a
+    wheel. ``FileNotFoundError`` names the files there are."""
+    folder = Path(__file__).parent / "zoo_configs"
+    path = folder / name
+    if not path.is_file():
+        there = sorted(p.name for p in folder.glob("*.yml")) if folder.is_dir() else []
+        raise FileNotFoundError(f"no zoo config {name!r}; shipped: {there}")
+    return path
 
 
 def _register() -> None:
