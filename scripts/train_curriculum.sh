@@ -11,8 +11,10 @@
 #   ONLY="conflict_extended" SEED=1 LOGS=logs/seed1 OUT=logs/seed1/pretrained bash scripts/train_curriculum.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# One torch thread: the networks are tiny, and on a busy 2-core machine torch's
-# intra-op threads make one gradient step 10-100x slower (measured).
+# One torch thread (also --num-threads 1 below, as the README's commands have it): the
+# networks are tiny, and on a busy 2-core machine torch's intra-op threads make one
+# gradient step 10-100x slower (measured). --log-interval 200: SB3's table every 200
+# episodes, not every 4.
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}
 PY=${PY:-.venv/bin/python}
 LOGS=${LOGS:-logs/curriculum}
@@ -28,7 +30,8 @@ zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $H
   # shellcheck disable=SC2086  # HP is a space-separated list of key:value words
   "$PY" -m rl_zoo3.train --algo dqn --gym-packages cadqn_sb3 -conf zoo_configs/dqn.yml \
     --seed "$SEED" -f "$LOGS/$name" --tensorboard-log "$LOGS/tensorboard/$name" \
-    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 1 "$@" ${HP:+--hyperparams $HP}
+    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 1 --num-threads 1 --log-interval 200 \
+    "$@" ${HP:+--hyperparams $HP}
 }
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
