@@ -98,8 +98,8 @@ ROW = 20
 ICON_SIZE = 16
 
 #: A legend entry: (icon, icon colour, label); icons "square" (filled), "ring", "dot",
-#: "cell" (a filled cell with an outline, for board or masked nodes). A label may hold
-#: ``{i}`` runs: :func:`legend` then writes robot numbers 0.. in their own colours.
+#: "cell" (a filled cell with an outline, for board or masked nodes). A label may end in
+#: ``{n}``: :func:`legend` then writes the robot numbers 0..n-1, each in its robot's colour.
 LegendEntry = tuple[str, np.ndarray, str]
 
 
@@ -135,8 +135,9 @@ def _icon(image: np.ndarray, x: int, y: int, kind: str, colour: np.ndarray) -> N
 
 def legend(entries: list[LegendEntry], width: int, robot_colours: np.ndarray = ROBOT_COLOURS) -> np.ndarray:
     """A band ``width`` pixels wide (wider if a label needs it) with one row per entry:
-    its icon, then its label; ``{i}`` in a label becomes the robot numbers 0..i, each in
-    its robot's colour. Its height is a multiple of 16 (video encoders want that)."""
+    its icon, then its label (``{n}`` at its end: the robot numbers 0..n-1, each in its
+    robot's colour). Width and height are multiples of 16 (video encoders want that)
+    when ``width`` is."""
     rows = []
     for kind, colour, label in entries:
         head, _, rest = label.partition("{")
