@@ -44,7 +44,7 @@ def free_run(tmp_path_factory):
 @pytest.mark.parametrize("env_id", [CONFLICT, FREE])
 def test_optimize_runs_rl_zoos_dqn_search_space_and_writes_the_report(env_id, tmp_path):
     out = ok([*OPTIMIZE, "--env", env_id, "--n-trials", "2", "-f", "opt"], tmp_path)
-    assert out.stdout.count("Trial") >= 2 or out.stderr.count("finished with value") == 2, out.stderr[-2000:]
+    assert out.stderr.count("finished with value") == 2, out.stderr[-2000:]  # Optuna's log of each trial
     (report,) = (tmp_path / "opt" / "dqn").glob(f"report_{env_id}_2-trials-*.csv")  # needs pandas ([zoo])
     rows = list(csv.DictReader(report.open()))
     assert [r["state"] for r in rows] == ["COMPLETE", "COMPLETE"]
