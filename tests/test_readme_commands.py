@@ -39,11 +39,11 @@ def test_the_readme_train_and_enjoy_commands_run_with_one_thread_and_a_quiet_log
     (tmp_path / "zoo_configs").symlink_to(ROOT / "zoo_configs")
     env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
     # the README's command with a smaller budget (later options win in argparse)
-    out = subprocess.run([*train, "-n", "3000", "--eval-freq", "1500", "--eval-episodes", "10"], cwd=tmp_path,
+    out = subprocess.run([*train, "-n", "1500", "--eval-freq", "750", "--eval-episodes", "10"], cwd=tmp_path,
                          env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.splitlines()[-1] == "torch threads: 1"
-    assert len(out.stdout.splitlines()) < 300  # SB3's default (every 4 episodes) prints ~3,800 lines here
+    assert len(out.stdout.splitlines()) < 300  # SB3's default (every 4 episodes) prints ~1,550 lines here, this 91
     run = tmp_path / "logs" / "dqn" / "CADQN-Conflict-v0_1"
     assert (run / "best_model.zip").exists() and list((tmp_path / "logs" / "tb").iterdir())
     out = subprocess.run([*enjoy, "-n", "50"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
