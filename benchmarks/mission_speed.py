@@ -1,4 +1,3 @@
-from cadqn_sb3.planners import make_planner
 """Mission simulation speed: simulated seconds per wall second, and robot decisions per
 second, with 3, 6 and 15 robots on one core (SPEC section 9: >= 100x real time with 15).
 
@@ -21,6 +20,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from cadqn_sb3.planners import make_planner  # noqa: E402
 from cadqn_sb3.runtime import MissionConfig, run_mission  # noqa: E402
 from cadqn_sb3.runtime.policies import PolicyPair, load_policy_pair  # noqa: E402
 

@@ -20,16 +20,17 @@ from cadqn_sb3.runtime import MissionConfig, run_mission
 from cadqn_sb3.runtime.policies import load_policy_pair
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
-ROWS = (("cadqn", False), ("cadqn", True), ("coalition", True))
+#: (planner, right of way, safety layer) rows.
+ROWS = (("cadqn", "all", False), ("cadqn", "off-board", False), ("cadqn", "all", True), ("cadqn", "off-board", True), ("coalition", "all", True))
 
 
 def one(args: tuple) -> dict:
-    planner, safety, n, seed = args
-    cfg = replace(BASE, n_robots=n, planner=planner, safety=safety)
+    planner, way, safety, n, seed = args
+    cfg = replace(BASE, n_robots=n, planner=planner, right_of_way=way, safety=safety)
     policies = load_policy_pair() if planner in USES_POLICIES else None
     s = run_mission(cfg, make_planner(planner, policies), seed).summary()
     s.update(s.pop("diagnostics"))
-    return {"planner": planner, "safety": safety, "n": n, **{k: s.get(k) for k in (
+    return {"planner": planner, "right_of_way": way, "safety": safety, "n": n, **{k: s.get(k) for k in (
         "success", "simulated_time_s", "collisions", "min_separation_m", "safety_intervention_share", "box_violations",
         "area_violations", "max_box_excess_m", "max_area_excess_m", "state_agreement_nodes", "state_agreement_signs",
         "state_agreement_boards", "board_pairs", "messages")}}
@@ -37,21 +38,21 @@ def one(args: tuple) -> dict:
 
 def table(rows: list[dict]) -> list[dict]:
     out = []
-    for planner, safety in ROWS:
+    for planner, way, safety in ROWS:
         for n in sorted({r["n"] for r in rows}):
-            mine = [r for r in rows if r["planner"] == planner and r["safety"] == safety and r["n"] == n]
+            mine = [r for r in rows if r["planner"] == planner and r["right_of_way"] == way and r["safety"] == safety and r["n"] == n]
             if not mine:
                 continue
             pairs = sum(r["board_pairs"] or 0 for r in mine)
             weighted = lambda key: (sum((r[key] or 0) * (r["board_pairs"] or 0) for r in mine) / pairs) if pairs else None  # noqa: E731
             out.append({
-                "planner": planner, "safety": "on" if safety else "off", "robots": n, "missions": len(mine),
+                "planner": planner if planner != "cadqn" else f"cadqn/{way}", "safety": "on" if safety else "off", "robots": n, "missions": len(mine),
                 "complete_pct": 100 * np.mean([r["success"] for r in mine]),
                 "time_mean_s": float(np.mean([r["simulated_time_s"] for r in mine])),
                 "close_pairs_per_mission": float(np.mean([r["collisions"] for r in mine])),
                 "min_separation_m": float(np.min([r["min_separation_m"] for r in mine])),
                 "intervention_share_pct": 100 * float(np.mean([r["safety_intervention_share"] for r in mine])),
-                "box_violations": int(sum(r["box_violations"] for r in mine)),
+                "box_violations": None if mine[0]["box_violations"] is None else int(sum(r["box_violations"] for r in mine)),
                 "area_violations": int(sum(r["area_violations"] for r in mine)),
                 "agreement_nodes_pct": None if weighted("state_agreement_nodes") is None else 100 * weighted("state_agreement_nodes"),
                 "agreement_signs_pct": None if weighted("state_agreement_signs") is None else 100 * weighted("state_agreement_signs"),
@@ -68,7 +69,7 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--json", type=Path, default=None)
     a = p.parse_args()
-    jobs = [(pl, sf, n, s) for pl, sf in ROWS for n in a.sizes for s in range(a.seeds)]
+    jobs = [(pl, way, sf, n, s) for pl, way, sf in ROWS for n in a.sizes for s in range(a.seeds)]
     with ProcessPoolExecutor(a.workers) as pool:
         rows = list(pool.map(one, jobs, chunksize=4))
     summary = table(rows)

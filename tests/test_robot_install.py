@@ -49,9 +49,9 @@ print(json.dumps({
 
 MISSION = """
 import json
-from cadqn_sb3.runtime import MissionConfig, run_mission
+from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
 from cadqn_sb3.runtime.policies import load_policy_pair
-result = run_mission(MissionConfig(n_robots=3, n_targets=3), load_policy_pair(), seed=2)
+result = run_mission(MissionConfig(n_robots=3, n_targets=3), CadqnPlanner(load_policy_pair()), seed=2)
 print(json.dumps(result.summary(), sort_keys=True, default=str))
 """
 
@@ -109,11 +109,11 @@ def test_the_wheel_carries_the_zoo_configs(robot_python):
 
 
 def test_a_robot_with_numpy_and_scipy_only_runs_a_mission(robot_python):
-    from cadqn_sb3.runtime import MissionConfig, run_mission
+    from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
     from cadqn_sb3.runtime.policies import load_policy_pair
 
     robot = json.loads(on_robot(robot_python, MISSION))
-    here = json.loads(json.dumps(run_mission(MissionConfig(n_robots=3, n_targets=3), load_policy_pair(), seed=2)
+    here = json.loads(json.dumps(run_mission(MissionConfig(n_robots=3, n_targets=3), CadqnPlanner(load_policy_pair()), seed=2)
                                  .summary(), sort_keys=True, default=str))
     assert robot == here and robot["n_targets"] == 3  # the same mission, bit for bit
 

@@ -1,10 +1,10 @@
-from cadqn_sb3.planners import make_planner
 """The runtime targets on the paper's comparison setting (SPEC section 9): 50 seeded
 missions per swarm size, every one completed within 300 s, none with a collision.
 Long: run with ``pytest -m slow tests/test_runtime_study.py``."""
 
 import pytest
 
+from cadqn_sb3.planners import make_planner
 from cadqn_sb3.runtime import MissionConfig, run_mission
 from cadqn_sb3.runtime.policies import PolicyPair, load_policy_pair
 from test_runtime_doubles import greedy_pair

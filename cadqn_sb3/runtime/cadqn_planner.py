@@ -25,6 +25,9 @@ For each operational robot:
    long. Two robots that could step onto one node are at most two spacings apart, which
    the default spacing keeps inside the local sensor's range, so the lower-priority one
    sees the other and gives way: no two robots ever choose one node.
+   With ``right_of_way="off-board"`` the robot's board mates are left out of this rule:
+   on a conflict board the conflict policy alone resolves the moves (the paper's
+   mechanism; a robot may then step into a node a mate leaves in the same step).
 6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
    another; the chosen node is the robot's goal for the next tick (a lattice node as an
    offset from the HALE, so it moves with the swarm; a target node in the world).
@@ -204,13 +207,14 @@ class CadqnPlanner:
             g = lattice.node(own[0] + int(MOVES[a, 0]), own[1] + int(MOVES[a, 1]))
             if g >= 0:
                 destinations[a] = (positions[g], bool(on_target[g]))
-        mask &= self._right_of_way(obs, k, nb_ids, cells, goal_of, lattice, positions, destinations)
+        yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in board]
+        mask &= self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
         }
 
-    def _right_of_way(self, obs, k, nb_ids, cells, goal_of, lattice, positions, destinations) -> np.ndarray:
+    def _right_of_way(self, obs, k, nb_ids, cells, lattice, positions, destinations) -> np.ndarray:
         """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc)."""
         allowed = np.ones(N_ACTIONS, dtype=bool)
         if not nb_ids:

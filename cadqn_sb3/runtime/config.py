@@ -13,6 +13,8 @@ from cadqn_sb3.runtime.world import LAYOUTS
 #: Margin between the local sensor's range and twice the grid spacing, m: two robots
 #: that could step onto one node are at most 2 d apart and must sense each other.
 SENSING_MARGIN = 1.0
+#: Whom a CA-DQN robot gives way to: every sensed neighbour, or those off its board.
+RIGHT_OF_WAY = ("all", "off-board")
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,9 @@ class MissionConfig:
     :param fail: robots disabled mid-mission, as ``(robot index, time s)`` pairs.
     :param planner: decision layer's name, recorded with the results (the command layer
         maps it to a planner; the runtime does not read it).
+    :param right_of_way: whom a robot gives way to (:mod:`~cadqn_sb3.runtime.cadqn_planner`):
+        ``all`` sensed neighbours, or ``off-board`` ones only (board mates are left to the
+        conflict policy, as in the paper).
     :param safety: run the geometric safety layer (a deployment last resort; the paper
         has none). Off, the collisions counted are the decision layer's own.
     :param comm_range: broadcast range of a communicating planner, m (None: unlimited).
@@ -97,6 +102,7 @@ class MissionConfig:
     capacity: int | None = None
     fail: tuple[tuple[int, float], ...] = ()
     planner: str = "cadqn"
+    right_of_way: str = "all"
     safety: bool = True
     comm_range: float | None = None
     comm_loss: float = 0.0
@@ -116,6 +122,8 @@ class MissionConfig:
         _check_real(self, "mrt_share", low=0.0, high=1.0)
         _check_real(self, "miss_prob", low=0.0, high=1.0, open_high=True)
         _check_real(self, "comm_loss", low=0.0, high=1.0, open_high=True)
+        if self.right_of_way not in RIGHT_OF_WAY:
+            raise ValueError(f"right_of_way must be one of {RIGHT_OF_WAY}, got {self.right_of_way!r}")
         if not isinstance(self.safety, (bool, np.bool_)):
             raise ValueError(f"safety must be True or False, got {self.safety!r}")
         for name in ("grid_spacing", "sweep_spacing", "comm_range"):

@@ -257,6 +257,13 @@ class Mission:
 
     # -- the result ------------------------------------------------------------------
 
+    def _containment(self, trace) -> dict:
+        """The trace's check; the box figures only for a planner that keeps the box."""
+        found = containment(trace, self.config.safety_distance)
+        if not self.planner.keeps_swarm_box:
+            found.update(max_box_excess_m=None, box_violations=None)
+        return found
+
     def result(self) -> MissionResult:
         """What the mission produced so far (normally called once ``done``)."""
         trace = self.recorder.trace()
@@ -276,7 +283,7 @@ class Mission:
             distance=self.distance.copy(),
             decisions=self.planner.decisions,
             messages=self.planner.messages,
-            containment=containment(trace, self.config.safety_distance),
+            containment=self._containment(trace),
             diagnostics=self.planner.diagnostics(),
             trace=trace,
             failed=[int(i) for i in np.flatnonzero(~self.robots.alive)],
