@@ -1,7 +1,7 @@
 """Latency of one CA-DQN decision: the numpy policy runner vs onnxruntime vs SB3.
 
 All three decide on the same conflict state (the paper's worked example) in the same
-process: the exported policy through ``policy_runner.act``, the ONNX model through
+process: the exported policy through ``portable.Policy.act``, the ONNX model through
 onnxruntime (network input, run, masked argmax) and the SB3 checkpoint through
 ``model.predict(obs, deterministic=True)``. Each is timed call by call over many
 repetitions, in interleaved rounds so that machine noise hits all alike; the table gives
@@ -65,13 +65,13 @@ def main(argv: list[str] | None = None) -> int:
     from cadqn_sb3.core.observation import network_input
     from cadqn_sb3.export import export_checkpoint
     from cadqn_sb3.export.onnx_export import INPUT_NAME, onnx_session
-    from cadqn_sb3.runtime import policy_runner
+    from cadqn_sb3 import portable
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         checkpoint = args.checkpoint or untrained_checkpoint(folder, args.obs_mode)
         exported = export_checkpoint(checkpoint, folder / "policy", onnx=True)
-        policy = policy_runner.load(exported.header)
+        policy = portable.load(exported.header)
         if policy.game != "conflict":
             parser.error(f"--checkpoint must hold a conflict policy, got a {policy.game} policy")
         session = onnx_session(exported.onnx.read_bytes())

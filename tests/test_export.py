@@ -15,7 +15,7 @@ import cadqn_sb3
 from cadqn_sb3.cli import main
 from cadqn_sb3.export import export_checkpoint, policy_export
 from cadqn_sb3.policies import ConflictFreePolicy, ConflictPolicy
-from cadqn_sb3.runtime.policy_runner import load
+from cadqn_sb3.portable import load
 from cadqn_sb3.training.replay_buffer import MaskedDictReplayBuffer
 
 

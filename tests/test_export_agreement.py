@@ -20,7 +20,7 @@ from cadqn_sb3.envs.conflict_board import NODE_MASK, configurations, distances_f
 from cadqn_sb3.envs.conflict_instances import targets_for_goal
 from cadqn_sb3.export import export_checkpoint
 from cadqn_sb3.export.onnx_export import run_onnx
-from cadqn_sb3.runtime.policy_runner import load
+from cadqn_sb3.portable import load
 from cadqn_sb3.training.evaluation import SB3Actor
 
 TOLERANCE = 1e-5

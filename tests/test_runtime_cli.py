@@ -14,7 +14,7 @@ WITH_DOUBLE = """
 import sys
 sys.path.insert(0, {tests!r})
 from test_runtime_doubles import greedy_pair
-import cadqn_sb3.runtime.mission_cli as mission_cli
+import cadqn_sb3.cli.mission as mission_cli
 mission_cli.load_policy_pair = lambda conflict, free: greedy_pair()
 from cadqn_sb3 import cli
 sys.exit(cli.main(sys.argv[1:]))
@@ -100,7 +100,7 @@ def main_exit_code(*args: str) -> int:
 
 
 def test_a_policy_file_for_the_wrong_game_is_refused(tmp_path):
-    runner = pytest.importorskip("cadqn_sb3.runtime.policy_runner")
+    runner = pytest.importorskip("cadqn_sb3.portable")
     free = runner.PRETRAINED_DIR / "conflict_free" / "policy.json"
     if not free.exists():
         pytest.skip("the shipped conflict-free policy is not installed yet")
@@ -110,7 +110,7 @@ def test_a_policy_file_for_the_wrong_game_is_refused(tmp_path):
 
 
 def test_the_shipped_policies_run_a_mission(tmp_path):
-    runner = pytest.importorskip("cadqn_sb3.runtime.policy_runner")
+    runner = pytest.importorskip("cadqn_sb3.portable")
     if not all((runner.PRETRAINED_DIR / n / "policy.json").exists() for n in ("conflict_extended", "conflict_free")):
         pytest.skip("the shipped policies are not installed yet")
     out = cadqn(*QUICK, "--json", str(tmp_path / "m.json"), double=False)

@@ -15,7 +15,7 @@ WITH_DOUBLE = """
 import sys
 sys.path.insert(0, {tests!r})
 import test_studies_doubles as doubles
-import cadqn_sb3.studies.study_cli as study_cli
+import cadqn_sb3.cli.study as study_cli
 study_cli.mission_policies = doubles.double_pair
 study_cli.conflict_policies = doubles.double_conflict
 from cadqn_sb3 import cli

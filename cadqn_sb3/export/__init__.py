@@ -1,7 +1,7 @@
 """Checkpoint → portable policy: weights in ``.npz`` plus a JSON header, ONNX optionally.
 
-The result runs without torch or SB3 through :mod:`cadqn_sb3.runtime.policy_runner`;
-``cadqn export`` is the command (:mod:`cadqn_sb3.export.export_cli`).
+The result runs without torch or SB3 through :mod:`cadqn_sb3.portable`;
+``cadqn export`` is the command (:mod:`cadqn_sb3.cli.export`).
 """
 
 from cadqn_sb3.export.policy_export import ExportedPolicy, export_checkpoint

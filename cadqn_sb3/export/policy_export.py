@@ -1,5 +1,5 @@
 """Turn an SB3 checkpoint of a CA-DQN policy into a portable policy (npz + JSON header,
-optionally ONNX) that :mod:`cadqn_sb3.runtime.policy_runner` runs with numpy only.
+optionally ONNX) that :mod:`cadqn_sb3.portable` runs with numpy only.
 
 The exported policy is checked before anything is written: the numpy runner (and
 onnxruntime, for ONNX) must reproduce the torch network's output on probe inputs.
@@ -19,7 +19,8 @@ import numpy as np
 from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
 from cadqn_sb3.export.provenance import provenance
 from cadqn_sb3.training.evaluation import load_checkpoint
-from cadqn_sb3.runtime.policy_runner import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, Policy, sha256_of
+from cadqn_sb3.portable.format import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, sha256_of
+from cadqn_sb3.portable.runner import Policy
 
 #: The forward pass of each CA-DQN body (:mod:`cadqn_sb3.policies.networks`) as a layer
 #: graph: ``(name, "dense", input node, activation)`` or ``(name, "concat", input nodes)``.

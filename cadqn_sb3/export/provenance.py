@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from cadqn_sb3.runtime.policy_runner import sha256_of
+from cadqn_sb3.portable.format import sha256_of
 
 ZOO_FILES = ("config.yml", "args.yml", "command.txt")
 

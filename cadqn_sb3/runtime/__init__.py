@@ -3,7 +3,7 @@
 World, robots, sensors, the HALE, the context-aware grid, task allocation, the
 Scenario-Identifier, search, the safety layer and the per-robot decision stack, put
 together by :func:`run_mission`. The exported policies plug in through
-:class:`PolicyPair` (loaded by :mod:`cadqn_sb3.runtime.policy_runner`).
+:class:`PolicyPair` (loaded by :mod:`cadqn_sb3.portable`).
 """
 
 from cadqn_sb3.runtime.mission import MissionConfig, MissionResult, run_mission

@@ -1,7 +1,7 @@
 """The two decision policies a mission plugs in, and how the CLI finds them.
 
 A policy is anything with the :class:`DecisionPolicy` shape -- in practice an exported
-network loaded by :mod:`cadqn_sb3.runtime.policy_runner` (numpy only). The runtime
+network loaded by :mod:`cadqn_sb3.portable` (numpy only). The runtime
 hands it the raw states from :mod:`cadqn_sb3.core` and the action masks; the policy
 builds its network input itself (``core.observation.network_input``), so a robot sees in
 a mission exactly what it saw in training.
@@ -13,11 +13,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from cadqn_sb3 import portable
 from cadqn_sb3.core import CONFLICT_STATE_SIZE, FREE_STATE_SIZE
-
-#: ``--conflict-policy`` names of the shipped conflict policies.
-CONFLICT_PRETRAINED = {"paper": "conflict_paper", "extended": "conflict_extended"}
-FREE_PRETRAINED = "conflict_free"
+from cadqn_sb3.portable.format import STATE_SIZES
 
 
 @runtime_checkable
@@ -55,36 +53,26 @@ def check_policy(policy: object, game: str, state_size: int, what: str) -> None:
         )
 
 
-def _runner():
-    try:
-        from cadqn_sb3.runtime import policy_runner
-    except ImportError as err:
-        raise ValueError(f"policies cannot be loaded: cadqn_sb3.runtime.policy_runner is not available ({err})") from None
-    return policy_runner
-
-
-def load_policy(spec: str, pretrained: dict[str, str], option: str) -> DecisionPolicy:
-    """A policy from a shipped name (a key of ``pretrained``) or a path to an exported
-    policy; ``option`` names the CLI option in errors."""
-    runner = _runner()
-    if spec in pretrained:
-        return runner.load_pretrained(pretrained[spec])
-    if not Path(spec).exists():
-        raise ValueError(f"{option}: expected one of {sorted(pretrained)} or an existing policy path, got {spec!r}")
-    try:
-        return runner.load(spec)
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{option}: cannot load policy {spec!r}: {err}") from None
+def load_policy(spec: str, game: str, option: str) -> DecisionPolicy:
+    """A ``game`` policy from a shipped name (:func:`cadqn_sb3.portable.aliases`) or a
+    path to an exported policy; ``option`` names the CLI option in errors."""
+    shipped = portable.aliases(game)
+    if spec in shipped:
+        policy = portable.load_pretrained(shipped[spec])
+    elif not Path(spec).exists():
+        raise ValueError(f"{option}: expected one of {sorted(shipped)} or an existing policy path, got {spec!r}")
+    else:
+        try:
+            policy = portable.load(spec)
+        except (OSError, ValueError) as err:
+            raise ValueError(f"{option}: cannot load policy {spec!r}: {err}") from None
+    check_policy(policy, game, STATE_SIZES[game], option)
+    return policy
 
 
 def load_policy_pair(conflict: str = "extended", conflict_free: str = "default") -> PolicyPair:
     """The policies for ``cadqn mission``: shipped ones by name, or exported files."""
-    pair = []
-    for spec, names, option, game, size in (
-        (conflict, CONFLICT_PRETRAINED, "--conflict-policy", "conflict", CONFLICT_STATE_SIZE),
-        (conflict_free, {"default": FREE_PRETRAINED}, "--free-policy", "conflict_free", FREE_STATE_SIZE),
-    ):
-        policy = load_policy(spec, names, option)
-        check_policy(policy, game, size, option)
-        pair.append(policy)
-    return PolicyPair(*pair)
+    return PolicyPair(
+        load_policy(conflict, "conflict", "--conflict-policy"),
+        load_policy(conflict_free, "conflict_free", "--free-policy"),
+    )

@@ -4,7 +4,7 @@ Every robot of a conflict game acts with the same policy on its own observation
 (decentralised, as in deployment); all episodes run in lockstep so each step is one
 batched forward pass. An *actor* is any ``act(states, masks) -> actions`` with raw
 states ``(k, d)`` (12 or 2 numbers), bool masks ``(k, 5)``: an SB3 model through
-:class:`SB3Actor`, or an exported policy from :mod:`cadqn_sb3.runtime.policy_runner`.
+:class:`SB3Actor`, or an exported policy from :mod:`cadqn_sb3.portable`.
 """
 
 from collections.abc import Callable

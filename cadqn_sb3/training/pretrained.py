@@ -20,16 +20,10 @@ from pathlib import Path
 
 import cadqn_sb3
 import cadqn_sb3.cli
+from cadqn_sb3.portable.shipped import SHIPPED
 
-CONFLICT = cadqn_sb3.CONFLICT_ENV_ID
-FREE = cadqn_sb3.CONFLICT_FREE_ENV_ID
-
-#: policy name -> (env id, curriculum stages in order; the last one's best model ships).
-POLICIES = {
-    "conflict_paper": (CONFLICT, ("paper_2", "paper_3", "paper_mixed")),
-    "conflict_extended": (CONFLICT, ("extended_2", "extended_3", "extended_mixed")),
-    "conflict_free": (FREE, ("conflict_free",)),
-}
+#: The env each game trains on.
+ENV_IDS = {"conflict": cadqn_sb3.CONFLICT_ENV_ID, "conflict_free": cadqn_sb3.CONFLICT_FREE_ENV_ID}
 
 
 def run_folder(logs: Path, stage: str, env_id: str) -> Path:
@@ -45,7 +39,7 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
     from cadqn_sb3.export import export_checkpoint
     from cadqn_sb3.training.curve import plot_curve
 
-    env_id, stages = POLICIES[name]
+    env_id, stages = ENV_IDS[SHIPPED[name].game], SHIPPED[name].stages
     runs = [run_folder(logs, s, env_id) for s in stages]
     dest = out / name
     dest.mkdir(parents=True, exist_ok=True)
@@ -82,9 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("cadqn_sb3/pretrained"), help="where the policies go")
     parser.add_argument("--episodes", type=int, default=10_000, help="evaluation instances per robot count")
     parser.add_argument("--seed", type=int, default=0, help="the curriculum's seed (recorded), and the evaluation's")
-    parser.add_argument("--only", choices=sorted(POLICIES), nargs="+", help="package only these")
+    parser.add_argument("--only", choices=sorted(SHIPPED), nargs="+", help="package only these")
     args = parser.parse_args(argv)
-    for name in args.only or POLICIES:
+    for name in args.only or SHIPPED:
         package(name, args.logs, args.out, args.episodes, args.seed)
     return 0
 

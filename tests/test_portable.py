@@ -1,4 +1,4 @@
-"""cadqn_sb3.runtime.policy_runner: an exported policy run with numpy only.
+"""cadqn_sb3.portable: an exported policy run with numpy only.
 
 The policies here are written by hand (header literal, random weights), so these tests
 need neither torch nor SB3; the helpers are shared with the other runner test files.
@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 
 from cadqn_sb3.core import ACTION_NAMES, Action
 from cadqn_sb3.core.observation import network_input
-from cadqn_sb3.runtime import policy_runner
-from cadqn_sb3.runtime.policy_runner import Policy, PolicyFileError, load, load_pretrained
+from cadqn_sb3.portable import shipped
+from cadqn_sb3.portable import Policy, PolicyFileError, load, load_pretrained
 
 WIDTHS = {"conflict": (6, 5, 4, 3), "conflict_free": (4, 3)}
 
@@ -267,7 +267,7 @@ def test_load_pretrained_names_the_valid_names_for_an_unknown_one():
 def test_load_pretrained_reads_cadqn_sb3_pretrained_and_checks_its_game(monkeypatch, tmp_path, obs_mode, error):
     header, arrays = make_policy("conflict", obs_mode)
     write_policy(tmp_path / "conflict_paper", header, arrays)
-    monkeypatch.setattr(policy_runner, "PRETRAINED_DIR", tmp_path)
+    monkeypatch.setattr(shipped, "PRETRAINED_DIR", tmp_path)
     if error:
         with pytest.raises(PolicyFileError, match=error):
             load_pretrained("conflict_paper")
@@ -277,6 +277,6 @@ def test_load_pretrained_reads_cadqn_sb3_pretrained_and_checks_its_game(monkeypa
 
 
 def test_load_pretrained_says_how_to_make_a_missing_policy(monkeypatch, tmp_path):
-    monkeypatch.setattr(policy_runner, "PRETRAINED_DIR", tmp_path)
+    monkeypatch.setattr(shipped, "PRETRAINED_DIR", tmp_path)
     with pytest.raises(PolicyFileError, match=r"'conflict_free' is not installed.*cadqn export .*model\.zip"):
         load_pretrained("conflict_free")

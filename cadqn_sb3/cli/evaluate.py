@@ -6,7 +6,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError, positive_int
+from cadqn_sb3.cli.args import CliError, positive_int
 from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
 
 
@@ -37,9 +37,9 @@ def load_actor(path: Path):
         raise CliError(f"checkpoint not found: {path}")
     if path.suffix == ".zip":
         return load_checkpoint(path)[1]
-    from cadqn_sb3.runtime import policy_runner
+    from cadqn_sb3 import portable
 
-    return policy_runner.load(path)
+    return portable.load(path)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_policy_runner import make_policy, npz_bytes, write_policy
+from test_portable import make_policy, npz_bytes, write_policy
 
-from cadqn_sb3.runtime.policy_runner import PolicyFileError, load
+from cadqn_sb3.portable import PolicyFileError, load
 
 FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 HEADER, ARRAYS = make_policy("conflict", "extended", seed=0)

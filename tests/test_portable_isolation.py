@@ -11,7 +11,7 @@ import pytest
 from test_export import make_checkpoint
 
 from cadqn_sb3.export import export_checkpoint
-from cadqn_sb3.runtime.policy_runner import load
+from cadqn_sb3.portable import load
 
 STATE = [1, -1, 1, -1, 1, 0, 0, 0, 0, 0, 0, 0]
 MASK = [False, False, True, True, True]
@@ -30,8 +30,8 @@ sys.meta_path.insert(0, Absent())
 ACT = """
 import json, sys
 import numpy as np
-from cadqn_sb3.runtime import policy_runner
-policy = policy_runner.load(sys.argv[1])
+from cadqn_sb3 import portable
+policy = portable.load(sys.argv[1])
 action = policy.act(np.array({state}, np.float32), np.array({mask}))
 print(json.dumps({{"action": action, "imported": sorted(m for m in {heavy!r} if m in sys.modules)}}))
 """.format(state=STATE, mask=MASK, heavy=HEAVY)

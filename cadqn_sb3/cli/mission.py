@@ -12,9 +12,10 @@ import json
 import os
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError, positive_int
+from cadqn_sb3.cli.args import CliError, positive_int
 from cadqn_sb3.runtime.mission import PLANNERS, MissionConfig, MissionResult, run_mission
-from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, load_policy_pair
+from cadqn_sb3.portable.shipped import aliases
+from cadqn_sb3.runtime.policies import load_policy_pair
 from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
 
@@ -142,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
             import PIL  # noqa: F401
         except ImportError:
             raise CliError("--gif needs pillow (pip install pillow)") from None
-    if args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
+    if args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
     policies = load_policy_pair(args.conflict_policy, args.free_policy)
     result = run_mission(config, policies, args.seed)

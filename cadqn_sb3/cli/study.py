@@ -13,10 +13,10 @@ from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError, positive_int
-from cadqn_sb3.runtime.mission_cli import name_option
-from cadqn_sb3.core import CONFLICT_STATE_SIZE
-from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, DecisionPolicy, check_policy, load_policy, load_policy_pair
+from cadqn_sb3.cli.args import CliError, positive_int
+from cadqn_sb3.cli.mission import name_option
+from cadqn_sb3.portable.shipped import aliases
+from cadqn_sb3.runtime.policies import DecisionPolicy, load_policy, load_policy_pair
 from cadqn_sb3.studies.catalog import STUDIES
 from cadqn_sb3.studies.conflict_study import CASES_PER_RUN, ConflictStudy
 from cadqn_sb3.studies.mission_study import MissionStudy
@@ -32,9 +32,7 @@ def conflict_policies(specs: tuple[str, ...]) -> dict[str, DecisionPolicy]:
     """The conflict policies of the collision study, by their ``--conflict-policy`` spec."""
     out = {}
     for spec in specs:
-        policy = load_policy(spec, CONFLICT_PRETRAINED, "--conflict-policy")
-        check_policy(policy, "conflict", CONFLICT_STATE_SIZE, "--conflict-policy")
-        out[spec] = policy
+        out[spec] = load_policy(spec, "conflict", "--conflict-policy")
     return out
 
 
@@ -114,7 +112,7 @@ def configure(args: argparse.Namespace) -> tuple[Study, partial]:
     if isinstance(study, ConflictStudy):
         study = _conflict_study(study, args)
         return study, partial(conflict_policies, study.policies)
-    if args.conflict_policy is not None and args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
+    if args.conflict_policy is not None and args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
     return _mission_study(study, args), partial(mission_policies, args.conflict_policy or "extended", args.free_policy)
 

@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 
 import cadqn_sb3
-from cadqn_sb3.cli import positive_int
+from cadqn_sb3.cli.args import positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -3,7 +3,7 @@
 import argparse
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError
+from cadqn_sb3.cli.args import CliError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -13,7 +13,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="turn an SB3 .zip checkpoint into a portable policy (.json + .npz, optionally .onnx)",
         description="Write the policy in CHECKPOINT as POLICY.json (header: game, observation mode, sizes, "
         "action names, layers, provenance, weights hash) and POLICY.npz (weights), which "
-        "cadqn_sb3.runtime.policy_runner runs with numpy only. The export is checked against the "
+        "cadqn_sb3.portable runs with numpy only. The export is checked against the "
         "torch network before anything is written, and files appear only when complete.",
     )
     p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint of a CA-DQN policy (e.g. as rl-zoo writes it)")
