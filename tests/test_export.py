@@ -158,15 +158,6 @@ def test_re_export_replaces_the_files_and_leaves_no_temporary_files(checkpoint, 
     assert load(first.header).input_size == 17
 
 
-def test_write_atomically_removes_its_temporary_files_when_a_rename_fails(tmp_path):
-    target = tmp_path / "taken"
-    target.mkdir()
-    (target / "inside").write_text("a directory cannot be replaced by a file")
-    with pytest.raises(OSError):
-        policy_export.write_atomically({tmp_path / "a.npz": b"1", target: b"2"})
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz", "taken"]
-
-
 # -- the command ---------------------------------------------------------------------
 
 

@@ -7,6 +7,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, positive_int
+from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
 
 
@@ -43,6 +44,7 @@ def load_actor(path: Path):
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output(args.json, "--json")
     for n in args.robots:
         if not 2 <= n <= 4:
             raise CliError(f"--robots: each robot count must be in 2..4, got {n}")
@@ -68,9 +70,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}")
     report["scores"] = [asdict(s) for s in scores]
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
-        tmp.write_text(json.dumps(report, indent=2) + "\n")
-        tmp.replace(args.json)
+        write_text(args.json, json.dumps(report, indent=2) + "\n")
         print(f"wrote {args.json}", file=sys.stderr)
     return 0

@@ -4,6 +4,7 @@ import argparse
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError
+from cadqn_sb3.files import check_output
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -43,6 +44,10 @@ def run(args: argparse.Namespace) -> int:
     output = args.output if args.output is not None else args.checkpoint.with_name("policy")
     if output.is_dir():
         output = output / "policy"
+    if output.suffix in (".json", ".npz", ".onnx"):
+        output = output.with_suffix("")
+    for suffix in (".json", ".npz") + ((".onnx",) if args.onnx else ()):
+        check_output(output.with_name(output.name + suffix), "--output")
     written = export_checkpoint(args.checkpoint, output, onnx=args.onnx)
     for path in (written.header, written.weights, written.onnx):
         if path is not None:

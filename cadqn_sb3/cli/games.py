@@ -8,6 +8,7 @@ import numpy as np
 
 import cadqn_sb3
 from cadqn_sb3.cli.args import positive_int
+from cadqn_sb3.files import atomic_path, check_output_folder
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,18 +48,20 @@ def run(args: argparse.Namespace) -> int:
 
     from cadqn_sb3.envs.conflict_board import optimal_joint_action
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(args.out, "--out")
     conflict = gym.make(cadqn_sb3.CONFLICT_ENV_ID, n_robots=args.n_robots)
     frames = _episode(
         conflict,
         args.seed,
         lambda env: optimal_joint_action(env.game.config, env.game.instance.goals)[env.robot],
     )
-    plt.imsave(args.out / "conflict_episode.png", _strip(frames))
+    with atomic_path(args.out / "conflict_episode.png") as tmp:
+        plt.imsave(tmp, _strip(frames))
 
     free = gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, n_masked=args.masked)
     frames = _episode(free, args.seed, _shortest_step)
-    plt.imsave(args.out / "conflict_free_episode.png", _strip(frames))
+    with atomic_path(args.out / "conflict_free_episode.png") as tmp:
+        plt.imsave(tmp, _strip(frames))
     print(f"wrote {args.out / 'conflict_episode.png'} and {args.out / 'conflict_free_episode.png'}")
     return 0
 

@@ -9,10 +9,10 @@ value or a failure leaves nothing half-written.
 
 import argparse
 import json
-import os
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, positive_int
+from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.runtime.mission import PLANNERS, MissionConfig, MissionResult, run_mission
 from cadqn_sb3.portable.shipped import aliases
 from cadqn_sb3.runtime.policies import load_policy_pair
@@ -112,11 +112,6 @@ def name_option(message: str) -> str:
     return message
 
 
-def _check_output(path: Path | None, option: str) -> None:
-    if path is not None and not path.parent.is_dir():
-        raise CliError(f"{option}: folder {str(path.parent)!r} does not exist")
-
-
 def summary_lines(result: MissionResult) -> list[str]:
     """The human-readable summary of a mission."""
     s = result.summary()
@@ -137,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``cadqn mission``."""
     config = config_from_args(args)
     for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif")):
-        _check_output(path, option)
+        check_output(path, option, create_folders=False)
     if args.gif is not None:
         try:
             import PIL  # noqa: F401
@@ -149,9 +144,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_mission(config, policies, args.seed)
     print("\n".join(summary_lines(result)))
     if args.json is not None:
-        tmp = args.json.with_name(args.json.name + ".part")
-        tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
-        os.replace(tmp, args.json)
+        write_text(args.json, json.dumps(result.summary(), indent=2) + "\n")
         print(f"wrote {args.json}")
     if args.png is not None or args.gif is not None:
         from cadqn_sb3.runtime.pictures import save_gif, save_png

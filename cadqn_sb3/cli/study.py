@@ -15,6 +15,7 @@ from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, positive_int
 from cadqn_sb3.cli.mission import name_option
+from cadqn_sb3.files import check_output_folder
 from cadqn_sb3.portable.shipped import aliases
 from cadqn_sb3.runtime.policies import DecisionPolicy, load_policy, load_policy_pair
 from cadqn_sb3.studies.catalog import STUDIES
@@ -127,9 +128,8 @@ def _short(text: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``cadqn study``."""
+    check_output_folder(args.out, "--out")
     study, loader = configure(args)
-    if args.out.exists() and not args.out.is_dir():
-        raise CliError(f"--out: {str(args.out)!r} exists and is not a folder")
     runs = args.runs or study.default_runs
     output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress)
     print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")

@@ -9,8 +9,6 @@ interrupted export never leaves a header that points at half-written weights.
 
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +16,7 @@ import numpy as np
 
 from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
 from cadqn_sb3.export.provenance import provenance
+from cadqn_sb3.files import write_files
 from cadqn_sb3.training.evaluation import load_checkpoint
 from cadqn_sb3.portable.format import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, sha256_of
 from cadqn_sb3.portable.runner import Policy
@@ -161,24 +160,6 @@ def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = F
             "output": OUTPUT_NAME,
         }
     files[header_path] = (json.dumps(header, indent=2, default=str) + "\n").encode()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(files)
+    write_files(files)
     return ExportedPolicy(header=header_path, weights=npz_path, onnx=onnx_path)
 
-
-def write_atomically(files: dict[Path, bytes]) -> None:
-    """Write each file to a temporary name beside it, then rename all in order (dicts keep
-    insertion order: put the file that refers to the others last)."""
-    temps = []
-    try:
-        for path, data in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-            temps.append(tmp)
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-        for tmp, path in zip(temps, files):
-            os.replace(tmp, path)
-    finally:
-        for tmp in temps:
-            if os.path.exists(tmp):
-                os.remove(tmp)

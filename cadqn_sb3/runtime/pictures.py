@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cadqn_sb3.files import atomic_path
 from cadqn_sb3.runtime.mission import MissionResult
 
 
@@ -56,12 +57,6 @@ def _rect(w: float, h: float, corner=(0.0, 0.0), dashed: bool = False):
     return Rectangle(corner, w, h, fill=False, linestyle="--" if dashed else "-", edgecolor="0.5" if dashed else "k")
 
 
-def _temporary(path: Path) -> Path:
-    """Where a picture is written before it is renamed to ``path`` (same extension, as
-    the writers pick the format from it)."""
-    return path.with_name(f"{path.stem}.part{path.suffix}")
-
-
 def save_png(result: MissionResult, path: str | Path) -> Path:
     """Write the whole mission's trajectory picture to ``path`` (atomically)."""
     plt = _pyplot()
@@ -70,10 +65,9 @@ def save_png(result: MissionResult, path: str | Path) -> Path:
     _draw(ax, result, len(result.trajectory.time) - 1)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6, ncol=1 + result.config.n_robots // 16)
     fig.tight_layout()
-    tmp = _temporary(path)
-    fig.savefig(tmp, format="png", dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
     plt.close(fig)
-    tmp.replace(path)
     return path
 
 
@@ -92,8 +86,7 @@ def save_gif(result: MissionResult, path: str | Path, fps: int = 10, max_frames:
     frames = np.unique(np.linspace(0, n - 1, min(n, max_frames)).astype(int))
     fig, ax = plt.subplots(figsize=(5, 5))
     anim = FuncAnimation(fig, lambda k: _draw(ax, result, int(k)), frames=frames)
-    tmp = _temporary(path)
-    anim.save(tmp, writer=PillowWriter(fps=fps))
+    with atomic_path(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
     plt.close(fig)
-    tmp.replace(path)
     return path

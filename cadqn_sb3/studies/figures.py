@@ -4,6 +4,8 @@ matplotlib (Agg backend) is imported only when a figure is drawn."""
 from pathlib import Path
 from typing import Any
 
+from cadqn_sb3.files import atomic_path
+
 
 def _pyplot():
     import matplotlib
@@ -15,9 +17,8 @@ def _pyplot():
 
 
 def _save(fig, path: Path) -> Path:
-    tmp = path.with_name(path.stem + ".part" + path.suffix)
-    fig.savefig(tmp, dpi=120)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     return path
 
 

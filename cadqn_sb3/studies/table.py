@@ -13,6 +13,8 @@ import json
 import os
 from pathlib import Path
 
+from cadqn_sb3.files import write_text
+
 
 def cell(value: object) -> str:
     """One value as CSV text (see module doc)."""
@@ -75,10 +77,4 @@ class RowAppender:
 
 def write_table(path: Path, columns: list[str], rows: list[dict]) -> Path:
     """Write a whole CSV atomically (a temporary file renamed over ``path``)."""
-    tmp = path.with_name(path.name + ".part")
-    with tmp.open("w", encoding="utf-8", newline="") as f:
-        f.write(",".join(columns) + "\n")
-        for row in rows:
-            f.write(format_line(columns, row))
-    os.replace(tmp, path)
-    return path
+    return write_text(path, ",".join(columns) + "\n" + "".join(format_line(columns, row) for row in rows))

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cadqn_sb3.files import atomic_path
+
 
 def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Episode returns and lengths from an SB3 ``*.monitor.csv`` file."""
@@ -46,6 +48,6 @@ def plot_curve(stages: list[tuple[str, Path]], out: Path, title: str, window: in
     ax.set_title(title)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import cadqn_sb3
 import cadqn_sb3.cli
+from cadqn_sb3.files import write_text
 from cadqn_sb3.portable.shipped import SHIPPED
 
 #: The env each game trains on.
@@ -54,7 +55,7 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
         code = cadqn_sb3.cli.main([*args, "--json", str(dest / "evaluation.json")])
     if code:
         raise RuntimeError(f"cadqn {' '.join(args)} failed with exit code {code}")
-    (dest / "evaluation.txt").write_text(f"$ cadqn {' '.join(args)}\n{table.getvalue()}")
+    write_text(dest / "evaluation.txt", f"$ cadqn {' '.join(args)}\n{table.getvalue()}")
     print(f"{name}:\n{table.getvalue()}")
 
     export_checkpoint(dest / "model.zip", dest / "policy", onnx=True)
@@ -66,7 +67,7 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
         "cadqn_sb3": cadqn_sb3.__version__,
         "commands": "scripts/train_curriculum.sh (rl-zoo), then python -m cadqn_sb3.training.pretrained",
     }
-    (dest / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
+    write_text(dest / "provenance.json", json.dumps(provenance, indent=2) + "\n")
     return dest
 
 

@@ -1,0 +1,141 @@
+"""Atomic writes and output-path checks: the one home of both, used by every writer.
+
+Every file the package writes goes to a temporary name beside its destination and is
+renamed over it only when complete, so a reader never sees half a file and a failure
+(an exception, Ctrl-C) leaves no temporary behind. Written files get the usual
+permissions (``0666`` less the umask, e.g. ``0644``), not ``mkstemp``'s ``0600``.
+
+The commands check every output path with :func:`check_output` (or
+:func:`check_output_folder`) before any work starts, so that a path that cannot be
+written is refused at once, with one line naming the option.
+"""
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+__all__ = ["atomic_path", "check_output", "check_output_folder", "write_bytes", "write_files", "write_text"]
+
+
+def _file_mode() -> int:
+    """``0666`` less the process umask (what ``open(path, "w")`` would give)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _probe(folder: Path) -> None:
+    """Raise ``OSError`` unless a file can be created in the existing ``folder``."""
+    fd, name = tempfile.mkstemp(prefix=".cadqn-probe.", dir=folder)
+    os.close(fd)
+    os.unlink(name)
+
+
+def _writable_ancestor(path: Path, what: str) -> None:
+    """Check that ``path``'s nearest existing ancestor is a folder one can write in
+    (missing folders below it are created by the writer)."""
+    ancestor = path.parent
+    while not ancestor.exists():
+        if ancestor == ancestor.parent:
+            break
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is under {str(ancestor)!r}, which is a file, not a folder")
+    try:
+        _probe(ancestor)
+    except OSError as err:
+        raise ValueError(f"{what} {str(path)!r} cannot be written: folder {str(ancestor)!r} is not writable ({err.strerror})") from None
+
+
+def check_output(path: str | Path | None, option: str, *, create_folders: bool = True) -> Path | None:
+    """Raise ``ValueError`` naming ``option`` unless a file can be written at ``path``.
+
+    :param path: the output file; ``None`` (option not given) passes.
+    :param option: the option or argument name for the message, e.g. ``"--json"``.
+    :param create_folders: whether the writer creates missing folders; if not, the
+        parent folder must exist.
+    :returns: ``path`` as a :class:`~pathlib.Path` (or ``None``).
+    """
+    if path is None:
+        return None
+    path = Path(path)
+    what = f"{option}:"
+    if path.name in ("", ".", ".."):
+        raise ValueError(f"{what} expected a file path, got {str(path)!r}")
+    if path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a folder; give a file path")
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{what} {str(path)!r} exists and is not a regular file")
+    if not create_folders and not path.parent.is_dir():
+        if path.parent.exists():
+            raise ValueError(f"{what} {str(path)!r} is under {str(path.parent)!r}, which is a file, not a folder")
+        raise ValueError(f"{what} folder {str(path.parent)!r} does not exist")
+    _writable_ancestor(path, what)
+    return path
+
+
+def check_output_folder(path: str | Path, option: str) -> Path:
+    """Raise ``ValueError`` naming ``option`` unless ``path`` is, or can be created as, a
+    folder one can write files in."""
+    path = Path(path)
+    what = f"{option}:"
+    if path.exists():
+        if not path.is_dir():
+            raise ValueError(f"{what} {str(path)!r} exists and is not a folder")
+        try:
+            _probe(path)
+        except OSError as err:
+            raise ValueError(f"{what} folder {str(path)!r} is not writable ({err.strerror})") from None
+        return path
+    _writable_ancestor(path, what)
+    return path
+
+
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` (same suffix, so writers that pick the format from
+    it still do) to write to; renamed over ``path`` when the block ends normally, removed
+    on any exception. Missing folders are created."""
+    with _atomic_paths([Path(path)]) as (tmp,):
+        yield tmp
+
+
+@contextmanager
+def _atomic_paths(paths: list[Path]) -> Iterator[list[Path]]:
+    temps: list[Path] = []
+    try:
+        for path in paths:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{path.suffix}", dir=path.parent)
+            os.close(fd)
+            temps.append(Path(name))
+        yield list(temps)
+        mode = _file_mode()
+        for tmp, path in zip(temps, paths):
+            os.chmod(tmp, mode)
+            os.replace(tmp, path)
+    finally:
+        for tmp in temps:
+            if os.path.lexists(tmp):
+                os.unlink(tmp)
+
+
+def write_files(files: dict[Path, bytes]) -> None:
+    """Write several files atomically: all temporaries first, then the renames in order
+    (dicts keep insertion order: put the file that refers to the others last)."""
+    with _atomic_paths([Path(p) for p in files]) as temps:
+        for tmp, data in zip(temps, files.values()):
+            tmp.write_bytes(data)
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; returns ``path``."""
+    write_files({Path(path): data})
+    return Path(path)
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; returns ``path``."""
+    return write_bytes(path, text.encode("utf-8"))
