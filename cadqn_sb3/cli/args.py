@@ -23,3 +23,16 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
     return value
+
+
+TRUST_HELP = (
+    "load an SB3 .zip with SB3's full loader, which unpickles its contents and so can run code "
+    "from the file: only for checkpoints you made or trust (default: off; the checkpoint is read "
+    "without unpickling: JSON settings, the package's own policy classes, weights with "
+    "torch.load(weights_only=True))"
+)
+
+
+def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
+    """The ``--trust-checkpoint`` flag of the commands that read SB3 checkpoints."""
+    parser.add_argument("--trust-checkpoint", action="store_true", help=TRUST_HELP)

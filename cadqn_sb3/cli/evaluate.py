@@ -6,7 +6,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError, positive_int
+from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, positive_int
 from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
 
@@ -29,15 +29,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--game", choices=("conflict", "conflict_free"), help="fail unless the checkpoint is for this game")
     p.add_argument("--obs-mode", choices=("paper", "extended"), help="fail unless the checkpoint reads this observation")
     p.add_argument("--json", type=Path, help="also write the report as JSON to this file")
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
-def load_actor(path: Path):
-    """An actor for ``path``: an SB3 ``.zip`` (needs SB3) or an exported ``.json`` policy."""
+def load_actor(path: Path, trust: bool = False):
+    """An actor for ``path``: an SB3 ``.zip`` (needs SB3; unpickled only if ``trust``) or
+    an exported ``.json`` policy."""
     if not path.exists():
         raise CliError(f"checkpoint not found: {path}")
     if path.suffix == ".zip":
-        return load_checkpoint(path)[1]
+        return load_checkpoint(path, trust=trust)[1]
     from cadqn_sb3 import portable
 
     return portable.load(path)
@@ -48,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     for n in args.robots:
         if not 2 <= n <= 4:
             raise CliError(f"--robots: each robot count must be in 2..4, got {n}")
-    actor = load_actor(args.checkpoint)
+    actor = load_actor(args.checkpoint, args.trust_checkpoint)
     if args.game and actor.game != args.game:
         raise CliError(f"{args.checkpoint} is a {actor.game} policy, not {args.game}")
     if args.obs_mode and actor.obs_mode != args.obs_mode:

@@ -3,7 +3,7 @@
 import argparse
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError
+from cadqn_sb3.cli.args import CliError, add_trust_checkpoint
 from cadqn_sb3.files import check_output
 
 
@@ -32,6 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also write OUTPUT.onnx (input network_input, output raw q_values), checked with onnxruntime "
         "(default: off)",
     )
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         output = output.with_suffix("")
     for suffix in (".json", ".npz") + ((".onnx",) if args.onnx else ()):
         check_output(output.with_name(output.name + suffix), "--output")
-    written = export_checkpoint(args.checkpoint, output, onnx=args.onnx)
+    written = export_checkpoint(args.checkpoint, output, onnx=args.onnx, trust=args.trust_checkpoint)
     for path in (written.header, written.weights, written.onnx):
         if path is not None:
             print(f"wrote {path}")

@@ -75,9 +75,10 @@ def layer_list(game: str, state_dict: dict[str, np.ndarray], input_size: int) ->
     return layers
 
 
-def build_policy(checkpoint: Path) -> tuple[dict, dict[str, np.ndarray], object]:
-    """Header (without file references), weights and the torch body of ``checkpoint``."""
-    model, actor = load_checkpoint(checkpoint)
+def build_policy(checkpoint: Path, trust: bool = False) -> tuple[dict, dict[str, np.ndarray], object]:
+    """Header (without file references), weights and the torch body of ``checkpoint``
+    (read without unpickling unless ``trust``)."""
+    model, actor = load_checkpoint(checkpoint, trust=trust)
     policy = model.policy
     body = policy.q_net.q_net
     arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in body.state_dict().items()}
@@ -122,7 +123,7 @@ def check_agreement(expected: np.ndarray, got: np.ndarray, what: str) -> None:
         raise ValueError(f"{what} differs from the torch network by {gap:.3g} (> {TOLERANCE}); nothing was written")
 
 
-def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False) -> ExportedPolicy:
+def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False, trust: bool = False) -> ExportedPolicy:
     """Export the CA-DQN checkpoint ``zip_path`` as ``<out>.json`` + ``<out>.npz``
     (+ ``<out>.onnx`` with ``onnx=True``).
 
@@ -131,13 +132,15 @@ def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = F
         suffix is dropped); missing folders are created.
     :param onnx: also write an ONNX model of the network (input ``network_input``,
         output ``q_values``), checked against onnxruntime.
+    :param trust: load the checkpoint with SB3's full loader, which unpickles (runs code
+        from the file); by default it is read without (:mod:`cadqn_sb3.training.checkpoint`).
     :raises ValueError: one line, if the checkpoint is not a CA-DQN policy or an exported
         file would not reproduce it.
     """
     zip_path, out = Path(zip_path), Path(out_path)
     if out.suffix in (".json", ".npz", ".onnx"):
         out = out.with_suffix("")
-    header, arrays, body = build_policy(zip_path)
+    header, arrays, body = build_policy(zip_path, trust=trust)
     npz_path, header_path = out.with_name(out.name + ".npz"), out.with_name(out.name + ".json")
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)

@@ -22,6 +22,8 @@ from cadqn_sb3.envs.conflict_instances import optimal_return, sample_instance
 if TYPE_CHECKING:
     from stable_baselines3 import DQN
 
+    from cadqn_sb3.training.checkpoint import Checkpoint
+
 Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -153,17 +155,13 @@ class SB3Actor:
             return q_net._predict(obs).cpu().numpy()
 
 
-def load_checkpoint(path: Path) -> tuple["DQN", SB3Actor]:
-    """The SB3 DQN in ``path`` and its :class:`SB3Actor`; ``ValueError`` in one line unless
-    it is a loadable CA-DQN checkpoint."""
-    from stable_baselines3 import DQN
+def load_checkpoint(path: Path, trust: bool = False) -> tuple["DQN | Checkpoint", SB3Actor]:
+    """The model in the SB3 checkpoint ``path`` and its :class:`SB3Actor`; ``ValueError``
+    in one line unless it is a loadable CA-DQN checkpoint. Nothing is unpickled unless
+    ``trust`` (see :mod:`cadqn_sb3.training.checkpoint`)."""
+    from cadqn_sb3.training.checkpoint import load_model
 
-    if not path.is_file():
-        raise ValueError(f"checkpoint not found: {path}")
-    try:
-        model = DQN.load(path, device="cpu")
-    except Exception as err:  # noqa: BLE001 - SB3 raises many kinds on a file it cannot read
-        raise ValueError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
+    model = load_model(Path(path), trust=trust)
     try:
         return model, SB3Actor(model)
     except ValueError as err:
