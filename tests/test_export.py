@@ -200,3 +200,15 @@ def test_cadqn_export_bad_input_is_one_line_and_exit_2(tmp_path, capsys, name, c
     err = capsys.readouterr().err
     assert err.startswith("cadqn export: error: ") and message in err and err.count("\n") == 1
     assert not (tmp_path / "out.json").exists()
+
+
+def test_exported_files_are_readable_by_others_0644_not_0600(checkpoint, tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        written = export_checkpoint(checkpoint, tmp_path / "policy")
+    finally:
+        os.umask(old)
+    assert {stat.S_IMODE(p.stat().st_mode) for p in (written.header, written.weights)} == {0o644}

@@ -334,3 +334,36 @@ def test_a_header_naming_other_weights_than_the_npz_given_is_refused(tmp_path):
 
 def test_policy_file_error_is_a_value_error():
     assert issubclass(PolicyFileError, ValueError)
+
+
+@pytest.mark.parametrize("which", ["json", "npz"])
+def test_a_fifo_in_place_of_a_policy_file_is_refused_at_once(tmp_path, which):
+    import os
+    import threading
+
+    path = write_policy(tmp_path, HEADER, NPZ)
+    target = path.with_suffix(f".{which}")
+    target.unlink()
+    os.mkfifo(target)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
+    worker.start()
+    worker.join(10)
+    if worker.is_alive():  # unblock the reader so the test process can end
+        os.close(os.open(target, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("load blocked on a FIFO")
+    assert "is not a regular file" in str(result["err"].value)
+
+
+@pytest.mark.parametrize("value", [3e38, 1e31, -2e30])
+def test_finite_weights_that_would_overflow_the_q_values_are_refused(value):
+    arrays = {k: v.copy() for k, v in ARRAYS.items()}
+    arrays["output.weight"][2, 0] = value
+    arrays["output.weight"][3, 1] = value
+    expect_error(HEADER, arrays, r"layer 'output' can reach .* on inputs in \[-1, 1\].*would overflow")
+
+
+def test_large_but_safe_weights_still_load():
+    arrays = {k: v.copy() for k, v in ARRAYS.items()}
+    arrays["output.weight"][2, 0] = 1e25
+    assert load_written(HEADER, arrays).q_values(np.zeros(17, np.float32)).shape == (5,)

@@ -17,7 +17,9 @@ checked against itself; any defect raises :class:`PolicyFileError` saying what i
 import hashlib
 import io
 import json
+import os
 import re
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +43,10 @@ MAX_HEADER_BYTES = 1 << 20
 MAX_WEIGHTS_BYTES = 256 << 20
 #: Room for a .npy header in a zip member, beyond the array data.
 NPY_HEADER_ALLOWANCE = 4096
+#: Largest value any layer may reach on inputs in [-1, 1] (bounded through the weights,
+#: see :func:`check_output_bound`): far below float32's 3.4e38, so that no Q-value, no
+#: difference of two and no softmax can overflow. Trained networks stay below 1e3.
+MAX_OUTPUT = 1e30
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 #: A file name beside the header: no folder part, not hidden, not "..".
@@ -185,6 +191,33 @@ def check_arrays(arrays: dict[str, np.ndarray], shapes: dict[str, tuple[int, ...
             raise PolicyFileError(f"array {name!r} has NaN or infinite values")
 
 
+def check_output_bound(header: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Refuse weights with which a layer could exceed :data:`MAX_OUTPUT` on network inputs
+    in ``[-1, 1]`` (finite weights such as 3e38 would give inf or NaN Q-values).
+
+    The bound is interval arithmetic in float64: ``|W| @ bound + |b|`` per dense layer,
+    at most 1 after a tanh, the sum of its parts for a concat.
+    """
+    bounds = {INPUT_NODE: np.ones(header["input_size"])}
+    for layer in header["layers"]:
+        name = layer["name"]
+        if layer["op"] == "concat":
+            bounds[name] = np.concatenate([bounds[s] for s in layer["inputs"]])
+            continue
+        weight = np.abs(arrays[f"{name}.weight"].astype(np.float64))
+        with np.errstate(over="ignore", invalid="ignore"):
+            bound = weight @ bounds[layer["input"]]
+            if f"{name}.bias" in arrays:
+                bound = bound + np.abs(arrays[f"{name}.bias"].astype(np.float64))
+        peak = float(bound.max())
+        if not peak <= MAX_OUTPUT:
+            raise PolicyFileError(
+                f"layer {name!r} can reach {peak:.3g} on inputs in [-1, 1] (more than {MAX_OUTPUT:g}): "
+                "its Q-values would overflow"
+            )
+        bounds[name] = np.minimum(bound, 1.0) if layer["activation"] == "tanh" else bound
+
+
 def _check_names(names, shapes: dict[str, tuple[int, ...]]) -> None:
     missing, extra = sorted(set(shapes) - set(names)), sorted(set(names) - set(shapes))
     if missing or extra:
@@ -195,8 +228,14 @@ def _check_names(names, shapes: dict[str, tuple[int, ...]]) -> None:
 
 
 def read_capped(path: Path, limit: int, what: str) -> bytes:
+    """At most ``limit`` bytes of the regular file ``path``. The file is opened without
+    blocking and checked to be a regular file before it is read, so a FIFO, a device or a
+    folder in its place is refused at once instead of blocking or reading forever."""
     try:
-        with open(path, "rb") as f:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        with open(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise PolicyFileError(f"the {what} {path.name} is not a regular file")
             data = f.read(limit + 1)
     except OSError as err:
         raise PolicyFileError(f"cannot read the {what} {path.name}: {err.strerror or err}") from None

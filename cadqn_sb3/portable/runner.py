@@ -22,6 +22,7 @@ from cadqn_sb3.portable.format import (
     PolicyFileError,
     check_arrays,
     check_header,
+    check_output_bound,
     read_capped,
     read_header,
     read_weights,
@@ -44,6 +45,7 @@ class Policy:
     def __init__(self, header: dict, arrays: dict[str, np.ndarray]) -> None:
         shapes = check_header(header)
         check_arrays(arrays, shapes)
+        check_output_bound(header, arrays)
         self.header = header
         self.game: str = header["game"]
         self.obs_mode: str = header["obs_mode"]
