@@ -9,7 +9,7 @@ from gymnasium import spaces
 from cadqn_sb3.core import CONFLICT_STATE_SIZE, N_ACTIONS
 from cadqn_sb3.core.observation import check_obs_mode, network_input, network_input_size
 from cadqn_sb3.envs.conflict_board import NODE_MASK, optimal_joint_action
-from cadqn_sb3.envs.conflict_game import ConflictGame, check_n_robots
+from cadqn_sb3.envs.conflict_game import ConflictGame, why_not_running, check_instance, check_n_robots
 from cadqn_sb3.envs.conflict_instances import sample_instance
 
 #: A teammate policy maps a batch of observations (the same Dict this env returns, with
@@ -117,6 +117,8 @@ class ConflictEnv(gym.Env):
         super().reset(seed=seed)
         options = options or {}
         instance = options.get("instance")
+        if instance is not None:
+            check_instance(instance)
         n = instance.n_robots if instance is not None else self.robot_counts[self.np_random.integers(len(self.robot_counts))]
         if n not in self.games:
             raise ValueError(f"instance has {n} robots; this env was made with n_robots={list(self.robot_counts)}")
@@ -146,6 +148,8 @@ class ConflictEnv(gym.Env):
     def step(self, action):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be in Discrete(5) (0..4), got {action!r}")
+        if not self.game.agents:  # the teammates' plan needs a live game
+            raise RuntimeError(why_not_running(self.game.instance))
         joint = list(self._teammate_actions())
         joint.insert(self.robot, int(action))
         reward, collision, solved = self.game.advance(tuple(int(a) for a in joint))

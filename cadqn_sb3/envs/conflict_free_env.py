@@ -32,8 +32,14 @@ def shortest_path_length(
     return None
 
 
+#: Largest grid side: the paper's grid is 5x5; 50 keeps a reset's node list (2,500
+#: nodes) and an rgb_array frame (about 2,000 px a side) small.
+MAX_GRID_SIZE = 50
+
+
 def check_grid_size(grid_size: int | tuple[int, int]) -> tuple[int, int]:
-    """``(width, height)`` from an int or a pair; ``ValueError`` unless both are >= 2."""
+    """``(width, height)`` from an int or a pair; ``ValueError`` unless both are in
+    2..:data:`MAX_GRID_SIZE`."""
     if np.isscalar(grid_size):
         w, h = grid_size, grid_size
     elif isinstance(grid_size, (tuple, list)) and len(grid_size) == 2:
@@ -42,6 +48,8 @@ def check_grid_size(grid_size: int | tuple[int, int]) -> tuple[int, int]:
         raise ValueError(f"grid_size must be an integer >= 2 or a pair of them (width, height), got {grid_size!r}")
     if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h)) or w < 2 or h < 2:
         raise ValueError(f"grid_size must be an integer >= 2 or a pair of them (width, height), got {grid_size!r}")
+    if w > MAX_GRID_SIZE or h > MAX_GRID_SIZE:
+        raise ValueError(f"grid_size must be at most {MAX_GRID_SIZE} a side (the paper's grid is 5), got {grid_size!r}")
     return int(w), int(h)
 
 
@@ -78,7 +86,7 @@ class ConflictFreeEnv(gym.Env):
 
     ## Arguments
 
-    ``grid_size`` (int or (width, height), each >= 2; default 5), ``n_masked`` (default
+    ``grid_size`` (int or (width, height), each 2..50; default 5), ``n_masked`` (default
     0, at most width*height - 2), ``render_mode`` (``"ansi"``, ``"rgb_array"``).
 
     ## Version History
@@ -107,6 +115,8 @@ class ConflictFreeEnv(gym.Env):
         self.position = (0, 0)
         self.target = (1, 1)
         self.blocked: frozenset[tuple[int, int]] = frozenset()
+        #: Why step() must wait for reset(): before the first reset, after reaching the target.
+        self._needs_reset: str | None = "step() called before reset(): call reset() first"
 
     def action_masks(self) -> np.ndarray:
         """Boolean ``(5,)`` mask: moves on the grid into unmasked nodes, and STAY."""
@@ -138,6 +148,7 @@ class ConflictFreeEnv(gym.Env):
                 self.blocked = frozenset(cells[k] for k in pick[2:])
                 if self.shortest_path() is not None:
                     break
+        self._needs_reset = None
         if self.render_mode is not None:
             self.render()
         return self._get_obs(), self._get_info()
@@ -159,10 +170,14 @@ class ConflictFreeEnv(gym.Env):
     def step(self, action):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be in Discrete(5) (0..4), got {action!r}")
+        if self._needs_reset:
+            raise RuntimeError(self._needs_reset)
         if self.action_masks()[int(action)]:
             self.position = (self.position[0] + int(MOVES[action, 0]), self.position[1] + int(MOVES[action, 1]))
         reached = self.position == self.target
         reward = TARGET_REWARD if reached else STEP_REWARD
+        if reached:
+            self._needs_reset = "the episode is over (the robot reached its target): call reset() before step()"
         if self.render_mode is not None:
             self.render()
         return self._get_obs(), reward, reached, False, self._get_info()

@@ -17,6 +17,13 @@ COLLISION_REWARD = -1.0
 DEFAULT_MAX_STEPS = 20
 
 
+def check_instance(instance: object) -> ConflictInstance:
+    """``instance`` if it is a :class:`ConflictInstance`, else ``ValueError``."""
+    if not isinstance(instance, ConflictInstance):
+        raise ValueError(f"options['instance'] must be a ConflictInstance (see sample_instance), got {type(instance).__name__} {instance!r:.60}")
+    return instance
+
+
 def check_n_robots(n_robots: int) -> int:
     """Return ``n_robots`` as an int, or raise ``ValueError`` naming the valid range."""
     if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or not MIN_ROBOTS <= n_robots <= MAX_ROBOTS:
@@ -150,6 +157,7 @@ class ConflictGame(ParallelEnv):
         if instance is None:
             instance = sample_instance(self._rng, self.n_robots)
         else:
+            check_instance(instance)
             instance.validate()
             if instance.n_robots != self.n_robots:
                 raise ValueError(f"instance has {instance.n_robots} robots, this game has n_robots={self.n_robots}")
@@ -171,7 +179,7 @@ class ConflictGame(ParallelEnv):
         Raises ``RuntimeError`` once the game has ended (until the next ``begin``/``reset``).
         """
         if not self.agents:
-            raise RuntimeError("step() called on a finished game; call reset() first")
+            raise RuntimeError(why_not_running(self.instance))
         before = self.config
         self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(before, joint))
         self._states = None
@@ -185,7 +193,7 @@ class ConflictGame(ParallelEnv):
 
     def step(self, actions: dict[str, int]):
         if not self.agents:
-            raise RuntimeError("step() called on a finished game; call reset() first")
+            raise RuntimeError(why_not_running(self.instance))
         agents = list(self.agents)
         missing = [a for a in self.agents if a not in actions]
         if missing:
@@ -248,3 +256,10 @@ class ConflictGame(ParallelEnv):
     def close(self) -> None:
         pass
 
+
+
+def why_not_running(instance: ConflictInstance | None) -> str:
+    """Why ``step()`` cannot play now."""
+    if instance is None:
+        return "step() called before reset(): call reset() first"
+    return "the episode is over (collision, success or the step limit): call reset() before step()"
