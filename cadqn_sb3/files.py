@@ -33,9 +33,9 @@ def _probe(folder: Path) -> None:
     os.unlink(name)
 
 
-def _writable_ancestor(path: Path, what: str) -> None:
+def _writable_ancestor(path: Path, what: str, create_folders: bool = True) -> None:
     """Check that ``path``'s nearest existing ancestor is a folder one can write in
-    (missing folders below it are created by the writer)."""
+    (missing folders below it are created by the writer, if ``create_folders``)."""
     ancestor = path.parent
     while not ancestor.exists():
         if ancestor == ancestor.parent:
@@ -43,6 +43,8 @@ def _writable_ancestor(path: Path, what: str) -> None:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise ValueError(f"{what} {str(path)!r} is under {str(ancestor)!r}, which is a file, not a folder")
+    if not create_folders and ancestor != path.parent:
+        raise ValueError(f"{what} folder {str(path.parent)!r} does not exist")
     try:
         _probe(ancestor)
     except OSError as err:
@@ -68,11 +70,7 @@ def check_output(path: str | Path | None, option: str, *, create_folders: bool =
         raise ValueError(f"{what} {str(path)!r} is a folder; give a file path")
     if path.exists() and not path.is_file():
         raise ValueError(f"{what} {str(path)!r} exists and is not a regular file")
-    if not create_folders and not path.parent.is_dir():
-        if path.parent.exists():
-            raise ValueError(f"{what} {str(path)!r} is under {str(path.parent)!r}, which is a file, not a folder")
-        raise ValueError(f"{what} folder {str(path.parent)!r} does not exist")
-    _writable_ancestor(path, what)
+    _writable_ancestor(path, what, create_folders)
     return path
 
 

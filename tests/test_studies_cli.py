@@ -26,8 +26,8 @@ def test_help_explains_every_option_with_unit_and_default():
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["time_vs_robots", "--runs", "0"], "--runs: expected an integer >= 1, got 0"),
-        (["time_vs_robots", "--workers", "0"], "--workers: expected an integer >= 1, got 0"),
+        (["time_vs_robots", "--runs", "0"], "--runs: expected an integer in 1..10000, got 0"),
+        (["time_vs_robots", "--workers", "0"], "--workers: expected an integer in 1..64, got 0"),
         (["time_vs_robots", "--time-limit", "-5"], "--time-limit must be a finite number > 0, got -5.0"),
         (["mrt_share", "--robots", "3", "6"], "--robots: mrt_share runs one swarm size, got 2 values"),
         (["conflict_collisions", "--robots", "5"], "--robots: the conflict board holds 2, 3 or 4 robots, got 5"),

@@ -6,9 +6,15 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, positive_int
+from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, int_in, seed
 from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
+
+
+#: Most instances per setting (100 x the paper's 10,000).
+MAX_EPISODES = 1_000_000
+#: Most masked nodes on the 5 x 5 conflict-free grid (start and target need two).
+MAX_MASKED = 23
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -20,12 +26,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(conflict game), or reach rate and path length over the shortest path (conflict-free game).",
     )
     p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint or an exported policy .json")
-    p.add_argument("--episodes", type=positive_int, default=10_000, help="instances per robot count (default: 10000)")
-    p.add_argument("--robots", type=int, nargs="+", default=[2, 3, 4], help="robot counts, each 2..4 (default: 2 3 4)")
-    p.add_argument(
-        "--masked", type=int, nargs="+", default=[0, 2], help="masked nodes, conflict-free game only (default: 0 2)"
-    )
-    p.add_argument("--seed", type=int, default=0, help="seed of the instance draws (default: 0)")
+    p.add_argument("--episodes", type=int_in(1, MAX_EPISODES), default=10_000,
+                   help=f"instances per robot count, at most {MAX_EPISODES} (default: 10000)")
+    p.add_argument("--robots", type=int_in(2, 4), nargs="+", default=None, help="robot counts, each 2..4, conflict game only (default: 2 3 4)")
+    p.add_argument("--masked", type=int_in(0, MAX_MASKED), nargs="+", default=None,
+                   help=f"masked nodes, each 0..{MAX_MASKED}, conflict-free game only (default: 0 2)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the instance draws, >= 0 (default: 0)")
     p.add_argument("--game", choices=("conflict", "conflict_free"), help="fail unless the checkpoint is for this game")
     p.add_argument("--obs-mode", choices=("paper", "extended"), help="fail unless the checkpoint reads this observation")
     p.add_argument("--json", type=Path, help="also write the report as JSON to this file")
@@ -47,18 +53,20 @@ def load_actor(path: Path, trust: bool = False):
 
 def run(args: argparse.Namespace) -> int:
     check_output(args.json, "--json")
-    for n in args.robots:
-        if not 2 <= n <= 4:
-            raise CliError(f"--robots: each robot count must be in 2..4, got {n}")
     actor = load_actor(args.checkpoint, args.trust_checkpoint)
     if args.game and actor.game != args.game:
         raise CliError(f"{args.checkpoint} is a {actor.game} policy, not {args.game}")
     if args.obs_mode and actor.obs_mode != args.obs_mode:
         raise CliError(f"{args.checkpoint} reads the {actor.obs_mode} observation, not {args.obs_mode}")
+    if actor.game == "conflict" and args.masked is not None:
+        raise CliError(f"--masked: {args.checkpoint} is a conflict policy; --masked is for conflict-free policies (use --robots)")
+    if actor.game == "conflict_free" and args.robots is not None:
+        raise CliError(f"--robots: {args.checkpoint} is a conflict-free policy (one robot); --robots is for conflict policies (use --masked)")
+    robots, masked = args.robots or [2, 3, 4], args.masked if args.masked is not None else [0, 2]
     act = actor.act if hasattr(actor, "act") else actor
     report = {"checkpoint": str(args.checkpoint), "game": actor.game, "obs_mode": actor.obs_mode, "seed": args.seed}
     if actor.game == "conflict":
-        scores = [evaluate_conflict(act, n, args.episodes, seed=args.seed + n) for n in args.robots]
+        scores = [evaluate_conflict(act, n, args.episodes, seed=args.seed + n) for n in robots]
         print(f"{'robots':>6} {'episodes':>8} {'collision-free':>14} {'solved':>8} {'return':>8} {'optimum':>8} {'gap':>7}")
         for s in scores:
             print(
@@ -66,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
                 f"{s.mean_return:>8.3f} {s.mean_optimal_return:>8.3f} {s.mean_gap:>7.3f}"
             )
     else:
-        scores = [evaluate_conflict_free(act, args.episodes, seed=args.seed + m, n_masked=m) for m in args.masked]
+        scores = [evaluate_conflict_free(act, args.episodes, seed=args.seed + m, n_masked=m) for m in masked]
         print(f"{'masked':>6} {'episodes':>8} {'reached':>8} {'path/shortest':>13} {'return':>8}")
         for s in scores:
             print(f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}")

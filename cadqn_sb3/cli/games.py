@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 
 import cadqn_sb3
-from cadqn_sb3.cli.args import positive_int
+from cadqn_sb3.cli.args import int_in, seed
 from cadqn_sb3.files import atomic_path, check_output_folder
 
 
@@ -19,9 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "and of CADQN-ConflictFree-v0 (a shortest-path walker), print them as text and save a PNG strip of each.",
     )
     p.add_argument("--out", type=Path, default=Path("out/games"), help="folder for the PNGs (default: out/games)")
-    p.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    p.add_argument("--seed", type=seed, default=0, help="episode seed, >= 0 (default: 0)")
     p.add_argument("--n-robots", type=int, default=3, choices=(2, 3, 4), help="robots in the conflict game (default: 3)")
-    p.add_argument("--masked", type=positive_int, default=3, help="masked nodes in the conflict-free game (default: 3)")
+    p.add_argument("--masked", type=int_in(0, 23), default=3, help="masked nodes in the 5 x 5 conflict-free game, 0..23 (default: 3)")
     p.set_defaults(handler=run)
 
 
@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_output_folder(args.out, "--out")
     conflict = gym.make(cadqn_sb3.CONFLICT_ENV_ID, n_robots=args.n_robots)
+    free = gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, n_masked=args.masked)
     frames = _episode(
         conflict,
         args.seed,
@@ -58,7 +59,6 @@ def run(args: argparse.Namespace) -> int:
     with atomic_path(args.out / "conflict_episode.png") as tmp:
         plt.imsave(tmp, _strip(frames))
 
-    free = gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, n_masked=args.masked)
     frames = _episode(free, args.seed, _shortest_step)
     with atomic_path(args.out / "conflict_free_episode.png") as tmp:
         plt.imsave(tmp, _strip(frames))

@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError, positive_int
+from cadqn_sb3.cli.args import CliError, int_in, seed
 from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.runtime.mission import PLANNERS, MissionConfig, MissionResult, run_mission
 from cadqn_sb3.portable.shipped import aliases
@@ -81,16 +81,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help_text = text if "(default:" in text else f"{text} (default: {_shown(default)})"
         kwargs = {"metavar": option[2:].upper().replace("-", "_"), **kwargs} if "choices" not in kwargs else kwargs
         p.add_argument(option, dest=field, default=[] if field == "fail" else default, help=help_text, **kwargs)
-    p.add_argument("--seed", type=int, default=0, help="mission seed: layout, starts, sensor noise (default: 0)")
+    p.add_argument("--seed", type=seed, default=0, help="mission seed: layout, starts, sensor noise; >= 0 (default: 0)")
     p.add_argument(
-        "--conflict-policy", default="extended", metavar="paper|extended|PATH",
+        "--conflict-policy", default=None, metavar="paper|extended|PATH",
         help="conflict policy: a shipped one (paper: 12-number input, extended: 12 numbers + mask) or an exported policy .json (default: extended)",
     )
-    p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
+    p.add_argument("--free-policy", default=None, metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the mission summary as JSON (default: none)")
     p.add_argument("--png", type=Path, default=None, metavar="PATH", help="write the trajectory picture (default: none)")
     p.add_argument("--gif", type=Path, default=None, metavar="PATH", help="write an animation of the mission; needs pillow (default: none)")
-    p.add_argument("--frames", type=positive_int, default=200, help="most frames in the --gif (default: 200)")
+    p.add_argument("--frames", type=int_in(1, 2000), default=200, help="most frames in the --gif, 1..2000 (default: 200)")
     p.set_defaults(handler=run)
 
 
@@ -138,9 +138,14 @@ def run(args: argparse.Namespace) -> int:
             import PIL  # noqa: F401
         except ImportError:
             raise CliError("--gif needs pillow (pip install pillow)") from None
-    if args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
-        raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
-    policies = load_policy_pair(args.conflict_policy, args.free_policy)
+    if config.planner == "coalition":
+        for option, value in (("--conflict-policy", args.conflict_policy), ("--free-policy", args.free_policy)):
+            if value is not None:
+                raise CliError(f"{option}: the coalition planner uses no CA-DQN policy; drop {option} or use --planner cadqn")
+    conflict_policy, free_policy = args.conflict_policy or "extended", args.free_policy or "default"
+    if conflict_policy not in aliases("conflict") and not Path(conflict_policy).exists():
+        raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {conflict_policy!r}")
+    policies = load_policy_pair(conflict_policy, free_policy)
     result = run_mission(config, policies, args.seed)
     print("\n".join(summary_lines(result)))
     if args.json is not None:

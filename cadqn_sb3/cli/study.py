@@ -13,7 +13,7 @@ from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError, positive_int
+from cadqn_sb3.cli.args import CliError, int_in, positive_int, seed
 from cadqn_sb3.cli.mission import name_option
 from cadqn_sb3.files import check_output_folder
 from cadqn_sb3.portable.shipped import aliases
@@ -25,6 +25,9 @@ from cadqn_sb3.studies.runner import run_study
 from cadqn_sb3.studies.study import Study
 from cadqn_sb3.studies.table import read_rows
 
+#: Most runs per setting (100 x the paper's 100) and worker processes.
+MAX_RUNS = 10_000
+MAX_WORKERS = 64
 #: How a worker loads the mission studies' policies (a picklable function; tests swap it).
 mission_policies = load_policy_pair
 
@@ -55,12 +58,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("name", choices=sorted(STUDIES), metavar="NAME", help=f"the study: {', '.join(STUDIES)}")
-    p.add_argument("--runs", type=positive_int, default=None, metavar="N", help="runs per setting (default: the paper's count, listed below)")
+    p.add_argument("--runs", type=int_in(1, MAX_RUNS), default=None, metavar="N", help=f"runs per setting (default: the paper's count, listed below; at most {MAX_RUNS})")
     p.add_argument("--robots", type=positive_int, nargs="+", default=None, metavar="N",
                    help="swarm sizes to sweep, or the one swarm size of mrt_share / sensing_radius, or the robot counts "
                         "(2..4) of conflict_collisions (default: the paper's: 3..15, 6, 2 3 4)")
-    p.add_argument("--seed", type=int, default=0, help="study seed; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
-    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="N", help=f"worker processes (default: {os.cpu_count() or 1}, the machine's cores)")
+    p.add_argument("--seed", type=seed, default=0, help="study seed, >= 0; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
+    p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=min(os.cpu_count() or 1, MAX_WORKERS), metavar="N", help=f"worker processes (default: {min(os.cpu_count() or 1, MAX_WORKERS)}, the machine's cores; at most {MAX_WORKERS})")
     p.add_argument("--out", type=Path, default=Path("out/studies"), metavar="DIR", help="folder for the CSV tables and the PNG (default: out/studies)")
     p.add_argument("--targets", type=positive_int, default=None, metavar="M", help="targets per mission (default: the study's, 15)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="mission time limit, s (default: the study's: 1200 at 200x200 m, 600 or 300 at 90x90 m)")

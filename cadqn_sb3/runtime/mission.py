@@ -18,6 +18,7 @@ import numpy as np
 
 from cadqn_sb3.runtime.decision import DecisionStack, GridSettings
 from cadqn_sb3.runtime.hale import Hale
+from cadqn_sb3.runtime.limits import check_limits
 from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.robots import MotionLimits, RobotStates, advance, desired_heading, pi_speed, turn
 from cadqn_sb3.runtime.safety import SafetyLayer, guard_distance
@@ -163,6 +164,7 @@ class MissionConfig:
                 raise ValueError(f"fail: robot must be an index 0..{self.n_robots - 1}, got {robot!r}")
             if not _finite(time) or time < 0:
                 raise ValueError(f"fail: time must be a finite number of seconds >= 0, got {time!r}")
+        check_limits(self)
 
     @property
     def spacing(self) -> float:
@@ -302,7 +304,7 @@ def run_mission(config: MissionConfig, policies: PolicyPair, seed: int = 0) -> M
     rng = np.random.default_rng(seed)
     targets = make_targets(cfg, rng)
     n = cfg.n_robots
-    robots = RobotStates.at(start_positions(rng, n, cfg.start_size, cfg.guard + 1.0), rng.uniform(-np.pi, np.pi, n))
+    robots = RobotStates.at(start_positions(rng, n, min(cfg.start_size, *cfg.area), cfg.guard + 1.0), rng.uniform(-np.pi, np.pi, n))
     limits = cfg.motion
     capacity = np.full((n, cfg.n_resource_types), np.iinfo(np.int64).max if cfg.capacity is None else cfg.capacity, dtype=np.int64)
     hale = Hale(robots.position.mean(axis=0), v_max=cfg.hale_speed)

@@ -1,0 +1,266 @@
+"""The bad-input table: what a hostile or careless user types, and what they get back.
+
+Commands: exit code 2 and one line on stderr naming the option (no traceback), within
+10 s, before any work starts and leaving no file behind. Library: a ``ValueError`` or
+``RuntimeError`` naming the argument. Most command cases run in-process through
+``cadqn_sb3.cli.main`` (fast); a few run the real command in a fresh process with a
+memory cap.
+"""
+
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cadqn_sb3
+from cadqn_sb3 import cli
+from cadqn_sb3.core import Action
+from cadqn_sb3.envs import ConflictEnv, ConflictFreeEnv, ConflictGame
+from cadqn_sb3.envs.conflict_instances import ConflictInstance
+from cadqn_sb3.portable import PRETRAINED_DIR
+from cadqn_sb3.runtime.mission import MissionConfig
+
+CONFLICT_POLICY = str(PRETRAINED_DIR / "conflict_extended" / "policy.json")
+FREE_POLICY = str(PRETRAINED_DIR / "conflict_free" / "policy.json")
+QUICK = ["--time-limit", "5"]
+
+#: (argv, text the one error line must hold). ``{tmp}`` is a fresh folder; ``{file}`` an
+#: existing file in it; ``{locked}`` a folder no file can be created in.
+COMMAND_CASES = [
+    # sizes that exhausted memory or hung (issue 11, item 3)
+    (["mission", "--area", "1e6", "1e6"], "--area must be at most 5000 m a side"),
+    (["mission", "--grid-size", "10000"], "--grid-size must be at most 25"),
+    (["mission", "--robots", "10000"], "--robots must be at most 100"),
+    (["mission", "--targets", "100000"], "--targets must be at most 1000"),
+    (["mission", "--time-limit", "1e9"], "--time-limit must be at most 20000 control steps"),
+    (["mission", "--clusters", "100000", "--layout", "clustered"], "--clusters must be at most 1000"),
+    (["mission", "--robots", "60"], "--robots: 60 robots 6 m apart do not fit in a 90 x 90 m area (at most 48)"),
+    (["mission", "--area", "10", "10"], "--robots: 6 robots 6 m apart do not fit in a 10 x 10 m area"),
+    (["mission", "--frames", "100000", "--gif", "{tmp}/m.gif"], "--frames: expected an integer in 1..2000"),
+    (["evaluate", CONFLICT_POLICY, "--episodes", "1000000000"], "--episodes: expected an integer in 1..1000000"),
+    (["study", "time_vs_robots", "--runs", "100000000"], "--runs: expected an integer in 1..10000"),
+    (["study", "time_vs_robots", "--workers", "10000"], "--workers: expected an integer in 1..64"),
+    (["study", "time_vs_robots", "--area", "1e6", "1e6"], "--area must be at most 5000 m a side"),
+    (["study", "time_vs_robots", "--robots", "10000"], "--robots must be at most 100"),
+    # internals that leaked (item 6)
+    (["mission", "--area", "5", "5", "--robots", "1", "--mrt-share", "0"], "--area must be at least the grid spacing (7.5 m) a side"),
+    (["mission", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
+    (["mission", "--fail", "1@0", "--fail", "1@5"], "--fail: robot 1 is failed twice"),
+    (["mission", "--clusters", "3"], "--clusters is used only with layout 'clustered'"),
+    (["mission", "--planner", "coalition", "--conflict-policy", "paper"], "--conflict-policy: the coalition planner uses no CA-DQN policy"),
+    (["mission", "--planner", "coalition", "--free-policy", "default"], "--free-policy: the coalition planner uses no CA-DQN policy"),
+    (["evaluate", CONFLICT_POLICY, "--masked", "2"], "--masked: "),
+    (["evaluate", FREE_POLICY, "--robots", "3"], "--robots: "),
+    (["evaluate", FREE_POLICY, "--masked", "30"], "--masked: expected an integer in 0..23, got 30"),
+    (["evaluate", CONFLICT_POLICY, "--robots", "5"], "--robots: expected an integer in 2..4, got 5"),
+    (["evaluate", CONFLICT_POLICY, "--seed", "-1"], "--seed: expected an integer >= 0"),
+    (["games", "--seed", "-1", "--out", "{tmp}/g"], "--seed: expected an integer >= 0, got -1"),
+    (["games", "--masked", "24", "--out", "{tmp}/g"], "--masked: expected an integer in 0..23, got 24"),
+    (["study", "time_vs_robots", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
+    # inputs that are not what they claim
+    (["evaluate", "{tmp}/missing.zip"], "checkpoint not found"),
+    (["evaluate", "{file}"], ""),
+    (["export", "{tmp}/missing.zip"], "not found"),
+    (["export", "{file}"], "CHECKPOINT must be an SB3 .zip checkpoint"),
+    (["mission", "--conflict-policy", "{file}"], "--conflict-policy"),
+    (["mission", "--conflict-policy", FREE_POLICY], "--conflict-policy must be a 'conflict' policy"),
+    (["mission", "--conflict-policy", "{tmp}"], "--conflict-policy"),
+]
+
+#: Every output option, and a name for it; each gets the three unusable paths of its kind
+#: (a file output: a folder in its place; a folder output: a file in its place).
+OUTPUTS = [
+    (["mission", *QUICK, "--json"], "--json", "m.json"),
+    (["mission", *QUICK, "--png"], "--png", "m.png"),
+    (["mission", *QUICK, "--gif"], "--gif", "m.gif"),
+    (["evaluate", CONFLICT_POLICY, "--episodes", "5", "--json"], "--json", "e.json"),
+    (["export", "{ckpt}", "-o"], "--output", "policy/"),
+    (["games", "--out"], "--out", "games/"),
+    (["study", "time_vs_robots", "--runs", "1", "--out"], "--out", "study/"),
+]
+BAD_PATHS = {
+    "in its place": ("{tmp}", "is a folder"),
+    "under a file": ("{file}/sub/{name}", "which is a file, not a folder"),
+    "in an unwritable folder": ("{locked}/{name}", "not writable"),
+}
+#: A folder output (export -o may name a folder) refuses a file in its place instead.
+FOLDER_IN_PLACE = ("{file}", "exists and is not a folder")
+
+
+def locked_folder(tmp: Path) -> Path:
+    """A folder no file can be created in (root ignores modes: use /proc then)."""
+    if os.geteuid() == 0:
+        return Path("/proc")
+    folder = tmp / "locked"
+    folder.mkdir()
+    folder.chmod(0o500)
+    return folder
+
+
+@pytest.fixture
+def places(tmp_path) -> dict[str, str]:
+    (tmp_path / "file.txt").write_text("not a policy, not a folder")
+    return {"tmp": str(tmp_path), "file": str(tmp_path / "file.txt"), "locked": str(locked_folder(tmp_path)),
+            "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip")}
+
+
+def run_in_process(argv: list[str], capsys) -> tuple[int, str, str, float]:
+    start = time.perf_counter()
+    try:
+        code = cli.main(argv)
+    except SystemExit as stop:  # argparse's own errors
+        code = stop.code
+    out, err = capsys.readouterr()
+    return code, out, err, time.perf_counter() - start
+
+
+def assert_one_line_error(code, out, err, seconds, expected: str) -> None:
+    assert code == 2, (code, err)
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert expected in err, err
+    assert "wrote" not in out and "wrote" not in err
+    assert seconds < 10
+
+
+def files_in(folder: str) -> set[str]:
+    return {str(p) for p in Path(folder).rglob("*")}
+
+
+@pytest.mark.parametrize("argv, expected", COMMAND_CASES, ids=[" ".join(a)[:60] for a, _ in COMMAND_CASES])
+def test_a_bad_command_line_is_one_line_and_exit_2(places, capsys, argv, expected):
+    argv = [a.format(**places) for a in argv]
+    if argv[0] == "study" and "--out" not in argv:
+        argv += ["--out", f"{places['tmp']}/study"]
+    before = files_in(places["tmp"])
+    assert_one_line_error(*run_in_process(argv, capsys), expected)
+    assert files_in(places["tmp"]) == before
+
+
+@pytest.mark.parametrize("bad", sorted(BAD_PATHS))
+@pytest.mark.parametrize("argv, option, name", OUTPUTS, ids=[f"{a[0]} {o}" for a, o, _ in OUTPUTS])
+def test_an_output_path_that_cannot_be_written_is_refused_before_the_work(places, capsys, argv, option, name, bad):
+    template, message = FOLDER_IN_PLACE if (name.endswith("/") and bad == "in its place") else BAD_PATHS[bad]
+    if argv[0] == "export" and bad == "in its place":  # -o FILE is fine (FILE.json, FILE.npz): a folder named FILE.json is not
+        (Path(places["tmp"]) / "taken.json").mkdir()
+        template, message = "{tmp}/taken", "is a folder"
+    path = template.format(name=name.rstrip("/"), **places)
+    argv = [a.format(**places) for a in argv] + [path]
+    before = files_in(places["tmp"])
+    code, out, err, seconds = run_in_process(argv, capsys)
+    assert_one_line_error(code, out, err, seconds, message)
+    assert err.split(": error: ", 1)[1].startswith(option), err
+    assert out == "" and files_in(places["tmp"]) == before  # nothing ran, nothing left
+
+
+def capped(limit_bytes: int = 3 << 30):
+    """A ``preexec_fn`` that caps the child's address space."""
+    return lambda: resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["mission", "--area", "1e6", "1e6"], "--area must be at most"),
+    (["mission", "--robots", "10000"], "--robots must be at most"),
+    (["mission", "--grid-size", "10000"], "--grid-size must be at most"),
+    (["games", "--seed", "-1", "--out", "/tmp/cadqn-never-written"], "--seed: expected an integer >= 0"),
+    (["mission", "--json", "/proc/cadqn.json"], "--json:"),
+])
+def test_the_real_command_refuses_in_one_line_within_10_s_and_bounded_memory(argv, expected):
+    start = time.perf_counter()
+    out = subprocess.run([sys.executable, "-m", "cadqn_sb3", *argv], capture_output=True, text=True, timeout=30,
+                         preexec_fn=capped())
+    assert time.perf_counter() - start < 10
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert expected in out.stderr and "Traceback" not in out.stderr
+
+
+def test_games_accepts_no_masked_nodes(tmp_path, capsys):
+    code, out, err, _ = run_in_process(["games", "--masked", "0", "--out", str(tmp_path)], capsys)
+    assert code == 0, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["conflict_episode.png", "conflict_free_episode.png"]
+
+
+def test_cadqn_version_prints_the_version(capsys):
+    with pytest.raises(SystemExit) as done:
+        cli.main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"cadqn {cadqn_sb3.__version__}"
+
+
+# -- the library -------------------------------------------------------------------
+
+
+def _finished_conflict_env(teammates: bool) -> ConflictEnv:
+    """A conflict env whose episode just ended in a collision (robot 0 moves onto 1)."""
+    env = ConflictEnv(n_robots=2)
+    for seed in range(100):
+        env.reset(seed=seed, options={"robot": 0})
+        if teammates:
+            env.set_teammate_policy(lambda obs: np.array([int(Action.STAY)]))
+        for action in range(4):
+            if env.action_masks()[action]:
+                probe = ConflictEnv(n_robots=2)
+                probe.reset(seed=seed, options={"robot": 0})
+                if teammates:
+                    probe.set_teammate_policy(lambda obs: np.array([int(Action.STAY)]))
+                _, _, done, _, info = probe.step(action)
+                if done and info["collision"]:
+                    return probe
+    raise AssertionError("no colliding move found")
+
+
+def _solved_free_env() -> ConflictFreeEnv:
+    env = ConflictFreeEnv()
+    env.reset(options={"start": (0, 0), "target": (1, 0)})
+    assert env.step(int(Action.RIGHT))[2]
+    return env
+
+
+LIBRARY_CASES = [
+    # sizes (item 3)
+    ("MissionConfig(area=(1e6, 1e6))", lambda: MissionConfig(area=(1e6, 1e6)), ValueError, "^area must be at most 5000 m"),
+    ("MissionConfig(grid_size=10000)", lambda: MissionConfig(grid_size=10000), ValueError, "^grid_size must be at most 25"),
+    ("MissionConfig(n_robots=10000)", lambda: MissionConfig(n_robots=10000), ValueError, "^n_robots must be at most 100"),
+    ("MissionConfig(n_robots=49)", lambda: MissionConfig(n_robots=49), ValueError, "^n_robots: 49 robots .* do not fit"),
+    ("MissionConfig(time_limit=1e7)", lambda: MissionConfig(time_limit=1e7), ValueError, "^time_limit must be at most 20000"),
+    ("MissionConfig(dt=1e-6)", lambda: MissionConfig(dt=1e-6, decision_period=1e-6), ValueError, "^time_limit must be at most"),
+    ("MissionConfig(sweep_spacing=1e-3)", lambda: MissionConfig(sweep_spacing=1e-3, area=(2000.0, 2000.0)), ValueError, "^sweep_spacing: .* more than 2e\\+06"),
+    ("MissionConfig(n_resource_types=10**6)", lambda: MissionConfig(n_resource_types=10**6), ValueError, "^n_resource_types must be at most 16"),
+    ("ConflictFree grid_size=100000", lambda: gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, grid_size=100000), ValueError, "^grid_size must be at most 50"),
+    ("ConflictFree grid_size=(2, 10**6)", lambda: ConflictFreeEnv(grid_size=(2, 10**6)), ValueError, "^grid_size must be at most 50"),
+    # messages (item 6)
+    ("MissionConfig(area=(5, 5))", lambda: MissionConfig(n_robots=1, mrt_share=0, area=(5.0, 5.0)), ValueError, "^area must be at least the grid spacing"),
+    ("MissionConfig(area=(10, 10))", lambda: MissionConfig(area=(10.0, 10.0)), ValueError, "^n_robots: 6 robots .* 10 x 10 m area"),
+    ("MissionConfig(fail twice)", lambda: MissionConfig(fail=((1, 0.0), (1, 5.0))), ValueError, "^fail: robot 1 is failed twice"),
+    ("MissionConfig(n_clusters, uniform)", lambda: MissionConfig(n_clusters=3), ValueError, "^n_clusters is used only with layout 'clustered'"),
+    # env edge cases (item 7)
+    ("ConflictEnv reset junk instance", lambda: ConflictEnv().reset(options={"instance": "junk"}), ValueError, r"options\['instance'\] must be a ConflictInstance"),
+    ("ConflictGame reset junk instance", lambda: ConflictGame(2).reset(options={"instance": "junk"}), ValueError, r"options\['instance'\] must be a ConflictInstance"),
+    ("ConflictEnv step before reset", lambda: ConflictEnv().step(0), RuntimeError, r"before reset\(\)"),
+    ("ConflictGame step before reset", lambda: ConflictGame(2).step({}), RuntimeError, r"before reset\(\)"),
+    ("ConflictFreeEnv step before reset", lambda: ConflictFreeEnv().step(0), RuntimeError, r"before reset\(\)"),
+    ("ConflictEnv step after collision (solver teammates)", lambda: _finished_conflict_env(False).step(4), RuntimeError, r"the episode is over .*call reset\(\)"),
+    ("ConflictEnv step after collision (policy teammates)", lambda: _finished_conflict_env(True).step(4), RuntimeError, r"the episode is over .*call reset\(\)"),
+    ("ConflictFreeEnv step after success", lambda: _solved_free_env().step(4), RuntimeError, r"the episode is over \(the robot reached its target\)"),
+]
+
+
+@pytest.mark.parametrize("call, error, match", [c[1:] for c in LIBRARY_CASES], ids=[c[0] for c in LIBRARY_CASES])
+def test_a_bad_library_argument_raises_naming_it(call, error, match):
+    start = time.perf_counter()
+    with pytest.raises(error, match=match):
+        call()
+    assert time.perf_counter() - start < 10
+
+
+def test_a_valid_instance_still_resets_and_a_new_episode_steps_again():
+    env = _solved_free_env()
+    env.reset(seed=1)
+    env.step(4)
+    game = ConflictGame(2)
+    game.reset(options={"instance": ConflictInstance(start=(0, 1), targets=((1, 0), (0, 0)))})
+    assert game.agents
