@@ -5,12 +5,19 @@ Values are written as text: numbers with ``repr`` (shortest round trip, the same
 process), ``None`` as an empty field, lists and tuples as JSON. A run killed in the middle
 of writing a row leaves at most one line without its newline; :func:`read_rows` drops
 that line and truncates it from the file, so appending resumes on a clean line.
+
+:func:`check_table` reads a table to resume from as untrusted: a header without the key
+columns is refused; a row that is damaged (wrong field count, a key value that does not
+parse, not UTF-8) or repeats an earlier one is dropped and reported by its row number.
 """
 
 import csv
 import io
 import json
 import os
+import re
+import stat
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from cadqn_sb3.files import write_text
@@ -47,6 +54,95 @@ def read_rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
         return [], []
     reader = csv.DictReader(lines)
     return list(reader.fieldnames or []), list(reader)
+
+
+#: The columns every study row starts with (the runner's keys).
+KEY_COLUMNS = ("study", "setting", "run", "seed", "config_hash")
+_INT = re.compile(r"[0-9]{1,20}")
+_HASH = re.compile(r"[0-9a-f]{16}")
+
+
+@dataclass
+class CheckedTable:
+    """A study table read for resuming: its header, the intact rows, and the rows dropped
+    as ``(row number, reason)`` (row 1 is the header)."""
+
+    columns: list[str] = field(default_factory=list)
+    rows: list[dict[str, str]] = field(default_factory=list)
+    dropped: list[tuple[int, str]] = field(default_factory=list)
+
+
+def _row_defect(values: dict[str, str]) -> str | None:
+    for name in ("run", "seed"):
+        if not _INT.fullmatch(values[name]):
+            return f"{name} {values[name][:20]!r} is not an integer >= 0"
+    if not _HASH.fullmatch(values["config_hash"]):
+        return f"config_hash {values['config_hash'][:20]!r} is not 16 hex digits"
+    if not values["study"] or not values["setting"]:
+        return "study or setting is empty"
+    return None
+
+
+def check_table(path: Path) -> CheckedTable:
+    """Read the study table at ``path`` for resuming (see the module doc); an empty
+    :class:`CheckedTable` if there is none.
+
+    :raises ValueError: naming the file (and row 1) if it is not a regular file or its
+        header is not a study table's.
+    """
+    if not path.exists():
+        return CheckedTable()
+    if not stat.S_ISREG(path.stat().st_mode):
+        raise ValueError(f"{path} is not a regular file (a folder?); move it away or choose another --out")
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):  # a row torn by a kill: drop it from the file
+        data = data[: data.rfind(b"\n") + 1]
+        with path.open("r+b") as f:
+            f.truncate(len(data))
+    lines = data.split(b"\n")[:-1]
+    if not lines:
+        return CheckedTable()
+    try:
+        header = next(csv.reader([lines[0].decode("utf-8")]))
+    except (UnicodeDecodeError, csv.Error, StopIteration) as err:
+        raise ValueError(f"{path} row 1: not a study table header ({err}); move the file away or choose another --out") from None
+    missing = [c for c in KEY_COLUMNS if c not in header]
+    if missing or len(set(header)) != len(header) or header[: len(KEY_COLUMNS)] != list(KEY_COLUMNS):
+        raise ValueError(
+            f"{path} row 1: not a study table header (it must start with {','.join(KEY_COLUMNS)} and name each "
+            f"column once, got {','.join(header)[:80]!r}); move the file away or choose another --out"
+        )
+    table = CheckedTable(columns=header)
+    first: dict[tuple[str, str], int] = {}  # (setting, run) -> index in table.rows
+    numbers: list[int] = []  # row number of each kept row
+    for number, line in enumerate(lines[1:], start=2):
+        try:
+            fields = next(csv.reader([line.decode("utf-8")]), [])
+        except (UnicodeDecodeError, csv.Error) as err:
+            table.dropped.append((number, f"unreadable ({type(err).__name__})"))
+            continue
+        if len(fields) != len(header):
+            table.dropped.append((number, f"has {len(fields)} fields, not {len(header)} (cut short or run together)"))
+            continue
+        values = dict(zip(header, fields))
+        defect = _row_defect(values)
+        if defect:
+            table.dropped.append((number, defect))
+            continue
+        key = (values["setting"], values["run"])
+        if key in first:
+            earlier = table.rows[first[key]]
+            if earlier is not None and earlier != values:
+                table.dropped.append((numbers[first[key]], f"{key[0]} run {key[1]} differs from row {number}"))
+                table.rows[first[key]] = None  # both go: neither can be trusted
+            table.dropped.append((number, f"repeats {key[0]} run {key[1]} of row {numbers[first[key]]}"))
+            continue
+        first[key] = len(table.rows)
+        table.rows.append(values)
+        numbers.append(number)
+    table.rows = [r for r in table.rows if r is not None]
+    table.dropped.sort()
+    return table
 
 
 class RowAppender:
