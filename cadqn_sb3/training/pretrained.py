@@ -13,14 +13,13 @@ the exported portable policy (``policy.json`` + ``policy.npz`` + ``policy.onnx``
 import argparse
 import io
 import json
-import shutil
 import sys
 from contextlib import redirect_stdout
 from pathlib import Path
 
 import cadqn_sb3
 import cadqn_sb3.cli
-from cadqn_sb3.files import write_text
+from cadqn_sb3.files import write_bytes, write_text
 from cadqn_sb3.portable.shipped import SHIPPED
 
 #: The env each game trains on.
@@ -44,9 +43,9 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
     runs = [run_folder(logs, s, env_id) for s in stages]
     dest = out / name
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(runs[-1] / "best_model.zip", dest / "model.zip")
+    write_bytes(dest / "model.zip", (runs[-1] / "best_model.zip").read_bytes())
     for f in ("config.yml", "args.yml"):
-        shutil.copy(runs[-1] / env_id / f, dest / f)
+        write_bytes(dest / f, (runs[-1] / env_id / f).read_bytes())
     plot_curve([(s, r) for s, r in zip(stages, runs)], dest / "training_curve.png", f"{name}: {' -> '.join(stages)}")
 
     args = ["evaluate", str(dest / "model.zip"), "--episodes", str(episodes), "--seed", str(seed)]
