@@ -71,6 +71,12 @@ COMMAND_CASES = [
     (["mission", "--conflict-policy", "{file}"], "--conflict-policy"),
     (["mission", "--conflict-policy", FREE_POLICY], "--conflict-policy must be a 'conflict' policy"),
     (["mission", "--conflict-policy", "{tmp}"], "--conflict-policy"),
+    # a FIFO where a file is read blocked forever (items 4 and 5)
+    (["evaluate", "{fifo}.zip"], "is not a regular file"),
+    (["export", "{fifo}.zip"], "is not a regular file"),
+    (["evaluate", "{fifo}.json"], "is not a regular file"),
+    (["mission", "--conflict-policy", "{fifo}.json"], "is not a regular file"),
+    (["study", "time_vs_robots", "--out", "{fifo_study}"], "time_vs_robots.csv is not a regular file"),
 ]
 
 #: Every output option, and a name for it; each gets the three unusable paths of its kind
@@ -106,7 +112,11 @@ def locked_folder(tmp: Path) -> Path:
 @pytest.fixture
 def places(tmp_path) -> dict[str, str]:
     (tmp_path / "file.txt").write_text("not a policy, not a folder")
-    return {"tmp": str(tmp_path), "file": str(tmp_path / "file.txt"), "locked": str(locked_folder(tmp_path)),
+    for suffix in (".zip", ".json"):
+        os.mkfifo(tmp_path / f"fifo{suffix}")
+    (tmp_path / "fifo_study").mkdir()
+    os.mkfifo(tmp_path / "fifo_study" / "time_vs_robots.csv")
+    return {"fifo": str(tmp_path / "fifo"), "fifo_study": str(tmp_path / "fifo_study"),"tmp": str(tmp_path), "file": str(tmp_path / "file.txt"), "locked": str(locked_folder(tmp_path)),
             "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip")}
 
 
