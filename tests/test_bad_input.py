@@ -65,7 +65,7 @@ COMMAND_CASES = [
     (["study", "time_vs_robots", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
     # inputs that are not what they claim
     (["evaluate", "{tmp}/missing.zip"], "checkpoint not found"),
-    (["evaluate", "{file}"], ""),
+    (["evaluate", "{file}"], "expected an exported policy's .json header"),
     (["export", "{tmp}/missing.zip"], "not found"),
     (["export", "{file}"], "CHECKPOINT must be an SB3 .zip checkpoint"),
     (["mission", "--conflict-policy", "{file}"], "--conflict-policy"),

@@ -2,7 +2,8 @@
 
 A plain dispatcher: each subcommand is a module of this package with
 ``add_parser(subparsers)`` and a handler that returns an exit code. Bad input raises
-:class:`CliError` (or ``ValueError`` from the library), which prints one line and exits 2.
+:class:`CliError` (or ``ValueError`` from the library, ``OSError`` from a file), which
+prints one line and exits 2.
 """
 
 import argparse
@@ -33,7 +34,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args) or 0)
-    except (CliError, ValueError, FileNotFoundError) as err:
+    except (CliError, ValueError, OSError) as err:  # OSError: a file that cannot be read or written
         print(f"cadqn {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
