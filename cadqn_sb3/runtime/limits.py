@@ -8,6 +8,10 @@ command line swaps in the option's). The bounds and why they were chosen are in
 """
 
 import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cadqn_sb3.runtime.mission import MissionConfig
 
 #: Upper bounds, each far above the paper's settings (15 robots, 15 targets,
 #: 200 x 200 m, a 5 x 5 grid, 1200 s at dt = 0.1 s).
@@ -41,7 +45,7 @@ def max_start_robots(side: float, separation: float) -> int:
     return 1 + int(START_MISS_BOUND * (side / 1.1) ** 2 / (math.pi * separation**2))
 
 
-def check_limits(cfg) -> None:
+def check_limits(cfg: "MissionConfig") -> None:
     """Raise ``ValueError`` (starting with the field's name) if a ``MissionConfig``
     exceeds :data:`MISSION_LIMITS` or its settings cannot work together."""
     for name in ("n_robots", "n_targets", "n_resource_types", "grid_size"):
