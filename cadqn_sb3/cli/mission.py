@@ -13,6 +13,7 @@ from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, int_in, seed
 from cadqn_sb3.files import check_output, write_text
+from cadqn_sb3.runtime.limits import MISSION_LIMITS
 from cadqn_sb3.runtime.mission import PLANNERS, MissionConfig, MissionResult, run_mission
 from cadqn_sb3.portable.shipped import aliases
 from cadqn_sb3.runtime.policies import load_policy_pair
@@ -58,6 +59,14 @@ MISSION_OPTIONS = (
     ("--planner", "planner", {"choices": PLANNERS}, "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots broadcast messages)"),
     ("--fail", "fail", {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"}, "disable robot ROBOT (0-based) at time T s; repeatable (default: none)"),
 )
+#: The documented upper bounds (runtime.limits) shown in --help.
+BOUNDS = {
+    "n_robots": f"at most {MISSION_LIMITS['n_robots']} (and as many as fit in the area)",
+    "n_targets": f"at most {MISSION_LIMITS['n_targets']}",
+    "area": f"each at most {MISSION_LIMITS['area']:g}",
+    "grid_size": f"at most {MISSION_LIMITS['grid_size']}",
+    "time_limit": f"at most {MISSION_LIMITS['steps'] * _D.dt:g} s ({MISSION_LIMITS['steps']} control steps of {_D.dt:g} s)",
+}
 #: MissionConfig field -> the option that sets it (to name the option in errors).
 OPTIONS = {field: option for option, field, _, _ in MISSION_OPTIONS}
 
@@ -79,6 +88,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     for option, field, kwargs, text in MISSION_OPTIONS:
         default = getattr(_D, field)
         help_text = text if "(default:" in text else f"{text} (default: {_shown(default)})"
+        if field in BOUNDS:
+            help_text += f", {BOUNDS[field]}"
         kwargs = {"metavar": option[2:].upper().replace("-", "_"), **kwargs} if "choices" not in kwargs else kwargs
         p.add_argument(option, dest=field, default=[] if field == "fail" else default, help=help_text, **kwargs)
     p.add_argument("--seed", type=seed, default=0, help="mission seed: layout, starts, sensor noise; >= 0 (default: 0)")
