@@ -145,3 +145,34 @@ def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
     # stderr reaches EOF only when every worker has exited: none may linger or print a traceback
     err = proc.communicate(timeout=30)[1]
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
+
+
+KILL_ARGS = ["time_vs_robots", "--runs", "4", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40",
+             "--time-limit", "30", "--no-progress", "--workers", "2"]
+
+
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory) -> bytes:
+    out = tmp_path_factory.mktemp("whole")
+    done = subprocess.run(study_command(*KILL_ARGS, "--out", str(out)), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return (out / "time_vs_robots.csv").read_bytes()
+
+
+@pytest.mark.parametrize("sig, group", [(signal.SIGINT, True), (signal.SIGTERM, False)], ids=["ctrl-c", "sigterm"])
+def test_a_study_stopped_by_a_signal_resumes_to_the_same_csv(tmp_path, whole, sig, group):
+    table = tmp_path / "time_vs_robots.csv"
+    proc = subprocess.Popen(study_command(*KILL_ARGS, "--out", str(tmp_path)), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None and not (table.exists() and len(table.read_bytes().splitlines()) >= 4):
+        time.sleep(0.02)
+    assert proc.poll() is None, "the study ended before the signal"
+    (os.killpg if group else os.kill)(proc.pid, sig)
+    err = proc.communicate(timeout=60)[1]  # EOF: the study and all its workers are gone
+    assert proc.returncode != 0 and "Traceback" not in err, err
+    kept = len(table.read_bytes().splitlines()) - 1
+    assert 3 <= kept < 12, "the signal came too late to interrupt the study"
+    resumed = subprocess.run(study_command(*KILL_ARGS, "--out", str(tmp_path)), capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0 and "found done" in resumed.stdout, resumed.stderr
+    assert table.read_bytes() == whole
