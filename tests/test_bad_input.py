@@ -256,6 +256,15 @@ LIBRARY_CASES = [
     ("ConflictEnv step after collision (solver teammates)", lambda: _finished_conflict_env(False).step(4), RuntimeError, r"the episode is over .*call reset\(\)"),
     ("ConflictEnv step after collision (policy teammates)", lambda: _finished_conflict_env(True).step(4), RuntimeError, r"the episode is over .*call reset\(\)"),
     ("ConflictFreeEnv step after success", lambda: _solved_free_env().step(4), RuntimeError, r"the episode is over \(the robot reached its target\)"),
+    ("ConflictFree reset blocked=5", lambda: ConflictFreeEnv().reset(options={"start": (0, 0), "target": (1, 1), "blocked": 5}), ValueError, "options blocked must be a list of"),
+    ("ConflictFree reset start=None", lambda: ConflictFreeEnv().reset(options={"start": None, "target": (1, 1)}), ValueError, "options start must be an \\(x, y\\) pair of integers"),
+    ("ConflictFree reset start=(0.5, 0)", lambda: ConflictFreeEnv().reset(options={"start": (0.5, 0), "target": (1, 1)}), ValueError, "options start must be an"),
+    ("ConflictFree reset blocked=[(0, 1, 2)]", lambda: ConflictFreeEnv().reset(options={"start": (0, 0), "target": (1, 1), "blocked": [(0, 1, 2)]}), ValueError, "options blocked must be an"),
+    ("ConflictFree reset options='x'", lambda: ConflictFreeEnv().reset(options="notadict"), ValueError, "options must be a dict"),
+    ("ConflictEnv reset options='x'", lambda: ConflictEnv().reset(options="notadict"), ValueError, "options must be a dict"),
+    ("ConflictEnv reset robot=1.7", lambda: ConflictEnv().reset(options={"robot": 1.7}), ValueError, r"options\['robot'\] must be an integer in 0..1"),
+    ("ConflictGame reset seed=-1", lambda: ConflictGame(2).reset(seed=-1), ValueError, "seed must be an integer >= 0"),
+    ("ConflictGame reset seed=2.5", lambda: ConflictGame(2).reset(seed=2.5), ValueError, "seed must be an integer >= 0"),
 ]
 
 

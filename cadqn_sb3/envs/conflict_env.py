@@ -9,7 +9,7 @@ from gymnasium import spaces
 from cadqn_sb3.core import CONFLICT_STATE_SIZE, N_ACTIONS
 from cadqn_sb3.core.observation import check_obs_mode, network_input, network_input_size
 from cadqn_sb3.envs.conflict_board import NODE_MASK, optimal_joint_action
-from cadqn_sb3.envs.conflict_game import ConflictGame, why_not_running, check_instance, check_n_robots
+from cadqn_sb3.envs.conflict_game import ConflictGame, check_instance, check_n_robots, check_options, why_not_running
 from cadqn_sb3.envs.conflict_instances import sample_instance
 
 #: A teammate policy maps a batch of observations (the same Dict this env returns, with
@@ -115,7 +115,7 @@ class ConflictEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        options = options or {}
+        options = check_options(options, ("instance", "robot"))
         instance = options.get("instance")
         if instance is not None:
             check_instance(instance)
@@ -128,9 +128,9 @@ class ConflictEnv(gym.Env):
         else:
             self.game.reset(options={"instance": instance})
         robot = options.get("robot")
+        if robot is not None and (isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or not 0 <= robot < n):
+            raise ValueError(f"options['robot'] must be an integer in 0..{n - 1} (the robot presented) or None, got {robot!r}")
         self.robot = int(self.np_random.integers(n)) if robot is None else int(robot)
-        if not 0 <= self.robot < n:
-            raise ValueError(f"robot must be in 0..{n - 1}, got {robot!r}")
         if self.render_mode is not None:
             self.render()
         return self._get_obs(), self._get_info()

@@ -7,6 +7,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cadqn_sb3.core import FREE_STATE_SIZE, MOVES, N_ACTIONS, conflict_free_state, move_mask
+from cadqn_sb3.envs.conflict_game import check_options
 from cadqn_sb3.envs.rendering import BLOCKED, ROBOT_COLOURS, GridCanvas, ansi_grid
 
 STEP_REWARD = -0.1
@@ -51,6 +52,18 @@ def check_grid_size(grid_size: int | tuple[int, int]) -> tuple[int, int]:
     if w > MAX_GRID_SIZE or h > MAX_GRID_SIZE:
         raise ValueError(f"grid_size must be at most {MAX_GRID_SIZE} a side (the paper's grid is 5), got {grid_size!r}")
     return int(w), int(h)
+
+
+def _node(value: object, what: str) -> tuple[int, int]:
+    """``value`` as an ``(x, y)`` node; ``ValueError`` unless it is two integers."""
+    if (
+        isinstance(value, (str, bytes))
+        or not hasattr(value, "__len__")
+        or len(value) != 2
+        or not all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) for c in value)
+    ):
+        raise ValueError(f"options {what} must be an (x, y) pair of integers, got {value!r}")
+    return int(value[0]), int(value[1])
 
 
 class ConflictFreeEnv(gym.Env):
@@ -137,7 +150,7 @@ class ConflictFreeEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        options = options or {}
+        options = check_options(options, ("start", "target", "blocked"))
         if "start" in options or "target" in options:
             self._set_instance(options)
         else:
@@ -157,9 +170,11 @@ class ConflictFreeEnv(gym.Env):
         for key in ("start", "target"):
             if key not in options:
                 raise ValueError(f"reset options need both 'start' and 'target'; '{key}' is missing")
-        start = tuple(int(c) for c in options["start"])
-        target = tuple(int(c) for c in options["target"])
-        blocked = frozenset(tuple(int(c) for c in b) for b in options.get("blocked", ()))
+        start, target = _node(options["start"], "start"), _node(options["target"], "target")
+        blocked = options.get("blocked", ())
+        if isinstance(blocked, (str, bytes)) or not hasattr(blocked, "__iter__"):
+            raise ValueError(f"options blocked must be a list of (x, y) nodes, got {blocked!r}")
+        blocked = frozenset(_node(b, "blocked") for b in blocked)
         for key, node in (("start", start), ("target", target)):
             if not (0 <= node[0] < self.width and 0 <= node[1] < self.height) or node in blocked:
                 raise ValueError(f"options {key} {node} must be a free node of the {self.width}x{self.height} grid")

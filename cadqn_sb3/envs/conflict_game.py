@@ -17,6 +17,16 @@ COLLISION_REWARD = -1.0
 DEFAULT_MAX_STEPS = 20
 
 
+def check_options(options: object, valid: tuple[str, ...]) -> dict:
+    """``options`` as a dict (``{}`` for None); ``ValueError`` unless it is a dict. Keys
+    other than ``valid`` are ignored, as the PettingZoo and Gymnasium API tests require."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict (keys {list(valid)}) or None, got {type(options).__name__}")
+    return options
+
+
 def check_instance(instance: object) -> ConflictInstance:
     """``instance`` if it is a :class:`ConflictInstance`, else ``ValueError``."""
     if not isinstance(instance, ConflictInstance):
@@ -149,11 +159,14 @@ class ConflictGame(ParallelEnv):
     # -- dynamics ------------------------------------------------------------------
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        options = check_options(options, ("instance",))
         if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed must be an integer >= 0 or None, got {seed!r}")
             self._rng = np.random.default_rng(seed)
             for i, a in enumerate(self.possible_agents):
                 self._action_spaces[a].seed(seed + i)
-        instance = (options or {}).get("instance")
+        instance = options.get("instance")
         if instance is None:
             instance = sample_instance(self._rng, self.n_robots)
         else:
