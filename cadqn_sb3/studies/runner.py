@@ -25,7 +25,6 @@
 """
 
 import ctypes
-import fcntl
 import hashlib
 import multiprocessing
 import os
@@ -37,6 +36,11 @@ from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
+
+try:
+    import fcntl
+except ImportError:  # not POSIX (Windows): no folder lock
+    fcntl = None
 
 from cadqn_sb3.studies.study import Loader, Study, Task, run_seed
 from cadqn_sb3.studies.table import CheckedTable, RowAppender, check_table, read_rows, write_table
@@ -77,7 +81,8 @@ def _init_worker(study: Study, loader: Loader, lock_fd: int | None = None) -> No
     # Ctrl-C reaches the whole process group: the parent handles it and ends the pool
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # a result sent to a parent that is gone ends the worker quietly, not in a traceback
-    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
@@ -97,6 +102,8 @@ def lock_folder(out: Path) -> int:
     """Take the exclusive lock on folder ``out`` (an open descriptor, closed to release);
     ``ValueError`` if another study holds it."""
     fd = os.open(out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
+    if fcntl is None:
+        return fd
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
