@@ -16,7 +16,7 @@ import cadqn_sb3
 from cadqn_sb3.cli import main
 from cadqn_sb3.export import export_checkpoint, policy_export
 from cadqn_sb3.policies import ConflictFreePolicy, ConflictPolicy
-from cadqn_sb3.runtime.policy_runner import load
+from cadqn_sb3.portable import load
 from cadqn_sb3.training.replay_buffer import MaskedDictReplayBuffer
 
 
@@ -194,15 +194,6 @@ def test_re_export_replaces_the_files_and_leaves_no_temporary_files(checkpoint, 
     assert load(first.header).input_size == 17
 
 
-def test_write_atomically_removes_its_temporary_files_when_a_rename_fails(tmp_path):
-    target = tmp_path / "taken"
-    target.mkdir()
-    (target / "inside").write_text("a directory cannot be replaced by a file")
-    with pytest.raises(OSError):
-        policy_export.write_atomically({tmp_path / "a.npz": b"1", target: b"2"})
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz", "taken"]
-
-
 # -- the command ---------------------------------------------------------------------
 
 
@@ -245,3 +236,15 @@ def test_cadqn_export_bad_input_is_one_line_and_exit_2(tmp_path, capsys, name, c
     err = capsys.readouterr().err
     assert err.startswith("cadqn export: error: ") and message in err and err.count("\n") == 1
     assert not (tmp_path / "out.json").exists()
+
+
+def test_exported_files_are_readable_by_others_0644_not_0600(checkpoint, tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        written = export_checkpoint(checkpoint, tmp_path / "policy")
+    finally:
+        os.umask(old)
+    assert {stat.S_IMODE(p.stat().st_mode) for p in (written.header, written.weights)} == {0o644}

@@ -26,34 +26,7 @@ import numpy as np
 import cadqn_sb3
 
 def runner():
-    # the numpy policy runner: cadqn_sb3.portable once it moves there, else the runtime's
-    for name in ("cadqn_sb3.portable", "cadqn_sb3.runtime.policy_runner"):
-        try:
-            module = importlib.import_module(name)
-        except ImportError:
-            continue
-        if hasattr(module, "load_pretrained"):
-            return module
-    raise SystemExit("no policy runner with load_pretrained")
-
-policy = runner().load_pretrained("conflict_extended")
-action = policy.act(np.array(STATE, np.float32), np.array(MASK))
-print(json.dumps({
-    "action": int(action),
-    "package": cadqn_sb3.__file__,
-    "zoo_config": cadqn_sb3.zoo_config().read_text(),
-    "installed": sorted(m for m in HEAVY if importlib.util.find_spec(m) is not None),
-    "imported": sorted(m for m in HEAVY if m in sys.modules),
-}))
-""".replace("STATE", repr(STATE)).replace("MASK", repr(MASK)).replace("HEAVY", repr(HEAVY))
-
-MISSION = """
-import json
-from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
-from cadqn_sb3.runtime.policies import load_policy_pair
-result = run_mission(MissionConfig(n_robots=3, n_targets=3), CadqnPlanner(load_policy_pair()), seed=2)
-print(json.dumps(result.summary(), sort_keys=True, default=str))
-"""
+    return importlib.import_module("cadqn_sb3.portable")
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +67,7 @@ def on_robot(python: Path, code: str) -> str:
 
 
 def test_a_robot_with_numpy_and_scipy_only_runs_a_shipped_policy(robot_python):
-    from cadqn_sb3.runtime.policy_runner import load_pretrained
+    from cadqn_sb3.portable import load_pretrained
 
     out = json.loads(on_robot(robot_python, ON_THE_ROBOT))
     assert out["installed"] == [] and out["imported"] == []  # nothing heavy is even there

@@ -90,10 +90,9 @@ def test_bad_gif_settings_are_refused_and_nothing_is_written(trace, tmp_path, kw
 
 
 @pytest.mark.parametrize("save", [save_png, save_gif], ids=["png", "gif"])
-def test_writing_into_a_missing_folder_creates_nothing(trace, tmp_path, save):
-    with pytest.raises(FileNotFoundError, match="does not exist"):
-        save(trace, tmp_path / "absent" / "picture")
-    assert only_files(tmp_path) == []
+def test_writing_into_a_missing_folder_creates_it_and_leaves_only_the_picture(trace, tmp_path, save):
+    save(trace, tmp_path / "absent" / "picture")
+    assert only_files(tmp_path / "absent") == ["picture"]
 
 
 def test_a_failed_write_keeps_the_old_picture_and_leaves_no_temporary(trace, tmp_path, monkeypatch):

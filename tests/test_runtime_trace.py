@@ -269,10 +269,11 @@ def test_a_missing_file_is_a_file_not_found_error(tmp_path):
         load_trace(tmp_path / "nothing.npz")
 
 
-def test_saving_into_a_missing_folder_creates_nothing(tmp_path):
-    with pytest.raises(FileNotFoundError, match="does not exist"):
-        save_trace(random_walk_trace(), tmp_path / "absent" / "m.npz")
-    assert os.listdir(tmp_path) == []
+def test_saving_into_a_missing_folder_creates_it_and_leaves_only_the_file(tmp_path):
+    """The package's one atomic writer (``cadqn_sb3.files``) creates missing folders; the
+    commands refuse a missing folder before any work instead."""
+    save_trace(random_walk_trace(), tmp_path / "absent" / "m.npz")
+    assert os.listdir(tmp_path / "absent") == ["m.npz"]
 
 
 def test_a_failed_save_keeps_the_old_file_and_leaves_no_temporary(tmp_path, monkeypatch):

@@ -9,7 +9,7 @@ from gymnasium import spaces
 from cadqn_sb3.core import CONFLICT_STATE_SIZE, N_ACTIONS
 from cadqn_sb3.core.observation import check_obs_mode, network_input, network_input_size
 from cadqn_sb3.envs.conflict_board import NODE_MASK, optimal_joint_action
-from cadqn_sb3.envs.conflict_game import ConflictGame, check_n_robots
+from cadqn_sb3.envs.conflict_game import ConflictGame, check_instance, check_n_robots, check_options, why_not_running
 from cadqn_sb3.envs.conflict_instances import sample_instance
 
 #: A teammate policy maps a batch of observations (the same Dict this env returns, with
@@ -118,8 +118,10 @@ class ConflictEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        options = options or {}
+        options = check_options(options, ("instance", "robot"))
         instance = options.get("instance")
+        if instance is not None:
+            check_instance(instance)
         n = instance.n_robots if instance is not None else self.robot_counts[self.np_random.integers(len(self.robot_counts))]
         if n not in self.games:
             raise ValueError(f"instance has {n} robots; this env was made with n_robots={list(self.robot_counts)}")
@@ -129,9 +131,9 @@ class ConflictEnv(gym.Env):
         else:
             self.game.reset(options={"instance": instance})
         robot = options.get("robot")
+        if robot is not None and (isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or not 0 <= robot < n):
+            raise ValueError(f"options['robot'] must be an integer in 0..{n - 1} (the robot presented) or None, got {robot!r}")
         self.robot = int(self.np_random.integers(n)) if robot is None else int(robot)
-        if not 0 <= self.robot < n:
-            raise ValueError(f"robot must be in 0..{n - 1}, got {robot!r}")
         if self.render_mode is not None:
             self.render()
         return self._get_obs(), self._get_info()
@@ -149,6 +151,8 @@ class ConflictEnv(gym.Env):
     def step(self, action):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be in Discrete(5) (0..4), got {action!r}")
+        if not self.game.agents:  # the teammates' plan needs a live game
+            raise RuntimeError(why_not_running(self.game.instance))
         joint = list(self._teammate_actions())
         joint.insert(self.robot, int(action))
         reward, collision, solved = self.game.advance(tuple(int(a) for a in joint))

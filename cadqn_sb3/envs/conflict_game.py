@@ -17,6 +17,23 @@ COLLISION_REWARD = -1.0
 DEFAULT_MAX_STEPS = 20
 
 
+def check_options(options: object, valid: tuple[str, ...]) -> dict:
+    """``options`` as a dict (``{}`` for None); ``ValueError`` unless it is a dict. Keys
+    other than ``valid`` are ignored, as the PettingZoo and Gymnasium API tests require."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict (keys {list(valid)}) or None, got {type(options).__name__}")
+    return options
+
+
+def check_instance(instance: object) -> ConflictInstance:
+    """``instance`` if it is a :class:`ConflictInstance`, else ``ValueError``."""
+    if not isinstance(instance, ConflictInstance):
+        raise ValueError(f"options['instance'] must be a ConflictInstance (see sample_instance), got {type(instance).__name__} {instance!r:.60}")
+    return instance
+
+
 def check_n_robots(n_robots: int) -> int:
     """Return ``n_robots`` as an int, or raise ``ValueError`` naming the valid range."""
     if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or not MIN_ROBOTS <= n_robots <= MAX_ROBOTS:
@@ -144,14 +161,18 @@ class ConflictGame(ParallelEnv):
     # -- dynamics ------------------------------------------------------------------
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        options = check_options(options, ("instance",))
         if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed must be an integer >= 0 or None, got {seed!r}")
             self._rng = np.random.default_rng(seed)
             for i, a in enumerate(self.possible_agents):
                 self._action_spaces[a].seed(seed + i)
-        instance = (options or {}).get("instance")
+        instance = options.get("instance")
         if instance is None:
             instance = sample_instance(self._rng, self.n_robots)
         else:
+            check_instance(instance)
             instance.validate()
             if instance.n_robots != self.n_robots:
                 raise ValueError(f"instance has {instance.n_robots} robots, this game has n_robots={self.n_robots}")
@@ -175,7 +196,7 @@ class ConflictGame(ParallelEnv):
         Raises ``RuntimeError`` once the game has ended (until the next ``begin``/``reset``).
         """
         if not self.agents:
-            raise RuntimeError("step() called on a finished game; call reset() first")
+            raise RuntimeError(why_not_running(self.instance))
         before = self.config
         self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(before, joint))
         self._states = None
@@ -189,7 +210,7 @@ class ConflictGame(ParallelEnv):
 
     def step(self, actions: dict[str, int]):
         if not self.agents:
-            raise RuntimeError("step() called on a finished game; call reset() first")
+            raise RuntimeError(why_not_running(self.instance))
         agents = list(self.agents)
         missing = [a for a in self.agents if a not in actions]
         if missing:
@@ -262,3 +283,10 @@ class ConflictGame(ParallelEnv):
     def close(self) -> None:
         pass
 
+
+
+def why_not_running(instance: ConflictInstance | None) -> str:
+    """Why ``step()`` cannot play now."""
+    if instance is None:
+        return "step() called before reset(): call reset() first"
+    return "the episode is over (collision, success or the step limit): call reset() before step()"

@@ -1,5 +1,5 @@
 """Turn an SB3 checkpoint of a CA-DQN policy into a portable policy (npz + JSON header,
-optionally ONNX) that :mod:`cadqn_sb3.runtime.policy_runner` runs with numpy only.
+optionally ONNX) that :mod:`cadqn_sb3.portable` runs with numpy only.
 
 The exported policy is checked before anything is written: the numpy runner (and
 onnxruntime, for ONNX) must reproduce the torch network's output on probe inputs.
@@ -9,8 +9,6 @@ interrupted export never leaves a header that points at half-written weights.
 
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,8 +16,10 @@ import numpy as np
 
 from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
 from cadqn_sb3.export.provenance import provenance
+from cadqn_sb3.files import write_files
 from cadqn_sb3.training.evaluation import load_checkpoint
-from cadqn_sb3.runtime.policy_runner import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, Policy, sha256_of
+from cadqn_sb3.portable.format import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, sha256_of
+from cadqn_sb3.portable.runner import Policy
 
 #: The forward pass of each CA-DQN body (:mod:`cadqn_sb3.policies.networks`) as a layer
 #: graph: ``(name, "dense", input node, activation)`` or ``(name, "concat", input nodes)``.
@@ -77,9 +77,10 @@ def layer_list(game: str, state_dict: dict[str, np.ndarray], input_size: int) ->
     return layers
 
 
-def build_policy(checkpoint: Path) -> tuple[dict, dict[str, np.ndarray], object]:
-    """Header (without file references), weights and the torch body of ``checkpoint``."""
-    model, actor = load_checkpoint(checkpoint)
+def build_policy(checkpoint: Path, trust: bool = False) -> tuple[dict, dict[str, np.ndarray], object]:
+    """Header (without file references), weights and the torch body of ``checkpoint``
+    (read without unpickling unless ``trust``)."""
+    model, actor = load_checkpoint(checkpoint, trust=trust)
     policy = model.policy
     body = policy.q_net.q_net
     arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in body.state_dict().items()}
@@ -136,7 +137,7 @@ def check_agreement(expected: np.ndarray, got: np.ndarray, what: str) -> None:
         )
 
 
-def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False) -> ExportedPolicy:
+def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False, trust: bool = False) -> ExportedPolicy:
     """Export the CA-DQN checkpoint ``zip_path`` as ``<out>.json`` + ``<out>.npz``
     (+ ``<out>.onnx`` with ``onnx=True``).
 
@@ -145,13 +146,15 @@ def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = F
         suffix is dropped); missing folders are created.
     :param onnx: also write an ONNX model of the network (input ``network_input``,
         output ``q_values``), checked against onnxruntime.
+    :param trust: load the checkpoint with SB3's full loader, which unpickles (runs code
+        from the file); by default it is read without (:mod:`cadqn_sb3.training.checkpoint`).
     :raises ValueError: one line, if the checkpoint is not a CA-DQN policy or an exported
         file would not reproduce it.
     """
     zip_path, out = Path(zip_path), Path(out_path)
     if out.suffix in (".json", ".npz", ".onnx"):
         out = out.with_suffix("")
-    header, arrays, body = build_policy(zip_path)
+    header, arrays, body = build_policy(zip_path, trust=trust)
     npz_path, header_path = out.with_name(out.name + ".npz"), out.with_name(out.name + ".json")
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
@@ -174,24 +177,6 @@ def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = F
             "output": OUTPUT_NAME,
         }
     files[header_path] = (json.dumps(header, indent=2, default=str) + "\n").encode()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(files)
+    write_files(files)
     return ExportedPolicy(header=header_path, weights=npz_path, onnx=onnx_path)
 
-
-def write_atomically(files: dict[Path, bytes]) -> None:
-    """Write each file to a temporary name beside it, then rename all in order (dicts keep
-    insertion order: put the file that refers to the others last)."""
-    temps = []
-    try:
-        for path, data in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-            temps.append(tmp)
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-        for tmp, path in zip(temps, files):
-            os.replace(tmp, path)
-    finally:
-        for tmp in temps:
-            if os.path.exists(tmp):
-                os.remove(tmp)

@@ -4,7 +4,7 @@ World, robots, sensors, the HALE, the context-aware grid, task allocation, the
 Scenario-Identifier, search, memory and the safety layer; the steppable
 :class:`Mission` and the :class:`Planner` interface its decision layer plugs into; the
 CA-DQN stack as a planner (:class:`CadqnPlanner`), whose exported policies plug in
-through :class:`PolicyPair`. The runtime imports no baseline.
+through :class:`PolicyPair` (loaded by :mod:`cadqn_sb3.portable`). The runtime imports no baseline.
 """
 
 from cadqn_sb3.runtime.cadqn_planner import CadqnPlanner

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cadqn_sb3.runtime.limits import check_limits
 from cadqn_sb3.runtime.robots import MotionLimits
 from cadqn_sb3.runtime.safety import guard_distance
 from cadqn_sb3.runtime.search import SEARCH_RULES
@@ -157,6 +158,7 @@ class MissionConfig:
                 raise ValueError(f"fail: robot must be an index 0..{self.n_robots - 1}, got {robot!r}")
             if not _finite(time) or time < 0:
                 raise ValueError(f"fail: time must be a finite number of seconds >= 0, got {time!r}")
+        check_limits(self)
 
     @property
     def spacing(self) -> float:

@@ -90,7 +90,7 @@ class Mission:
         self.rng = np.random.default_rng(seed)
         self.targets = make_targets(cfg, self.rng)
         n = cfg.n_robots
-        self.robots = RobotStates.at(start_positions(self.rng, n, cfg.start_size, cfg.guard + 1.0), self.rng.uniform(-np.pi, np.pi, n))
+        self.robots = RobotStates.at(start_positions(self.rng, n, min(cfg.start_size, *cfg.area), cfg.guard + 1.0), self.rng.uniform(-np.pi, np.pi, n))
         self.capacity = np.full((n, cfg.n_resource_types), np.iinfo(np.int64).max if cfg.capacity is None else cfg.capacity, dtype=np.int64)
         inset = np.minimum(cfg.grid_half_extent + GRID_INSET, np.asarray(cfg.area, float) / 2)
         self.hale = Hale(self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset))

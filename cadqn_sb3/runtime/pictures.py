@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from cadqn_sb3.runtime.trace import Trace, atomic_path
+from cadqn_sb3.files import atomic_path
+from cadqn_sb3.runtime.trace import Trace
 
 __all__ = ["save_gif", "save_png"]
 
@@ -41,7 +42,7 @@ def save_png(trace: Trace, path: str | Path, title: str | None = None) -> Path:
     :param title: a first title line; the second always gives the final time, the
         targets neutralised and the robots still alive.
     """
-    with atomic_path(path) as tmp:  # first, so a missing folder fails before drawing
+    with atomic_path(path) as tmp:
         fig = _figure(PNG_INCHES, PNG_DPI)
         _Scene(fig, trace, title=title, trail_seconds=None, fontsize=8).show(trace.n_samples - 1)
         fig.savefig(tmp, format="png", dpi=PNG_DPI)
@@ -85,7 +86,7 @@ def save_gif(
         raise ValueError(f"trail_seconds: expected seconds > 0 or None (all the path), got {trail_seconds}")
     if max_frames is not None and max_frames < 1:
         raise ValueError(f"max_frames: expected at least 1 or None, got {max_frames}")
-    with atomic_path(path) as tmp:  # first, so a missing folder fails before drawing
+    with atomic_path(path) as tmp:
         images = _gif_frames(trace, _frame_samples(trace.t, seconds_per_frame, max_frames), title, trail_seconds)
         images[0].save(
             tmp,

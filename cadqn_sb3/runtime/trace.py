@@ -6,29 +6,28 @@ a :class:`TraceRecorder`. It is saved as one ``.npz`` (:func:`save_trace`, read 
 with :func:`load_trace`, never unpickled), re-checked on its own by
 :func:`containment`, and drawn by :mod:`cadqn_sb3.runtime.pictures`.
 
-numpy only, and importing nothing else from cadqn_sb3, so a trace file can be checked
-or drawn without the runtime that made it.
+numpy only (and the package's one atomic writer, :mod:`cadqn_sb3.files`), so a trace
+file can be checked or drawn without the runtime that made it.
 """
 
 from __future__ import annotations
 
 import os
-import uuid
 import zipfile
 import zlib
 from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cadqn_sb3.files import atomic_path
+
 __all__ = [
     "TRACE_KEYS",
     "Trace",
     "TraceRecorder",
-    "atomic_path",
     "containment",
     "load_trace",
     "save_trace",
@@ -244,27 +243,6 @@ class TraceRecorder:
         )
 
 
-@contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path`` to write to; on success it is renamed to
-    ``path`` (``os.replace``), on any error it is removed, so ``path`` is either the old
-    file or the complete new one and nothing else is left behind.
-
-    The temporary name keeps ``path``'s suffix (writers that pick the format from it
-    still work) and is not created here. ``FileNotFoundError`` if the folder is missing.
-    """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"cannot write {path}: the folder {path.parent} does not exist")
-    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.part{path.suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def save_trace(trace: Trace, path: str | Path) -> Path:
     """Write ``trace`` to ``path`` as a compressed ``.npz`` with exactly the keys
     :data:`TRACE_KEYS` (written atomically; the name is used as given, no ``.npz`` is
@@ -274,7 +252,7 @@ def save_trace(trace: Trace, path: str | Path) -> Path:
     arrays["swarm_radius"] = np.array(trace.swarm_radius, dtype=np.float64)
     with atomic_path(path) as tmp:
         # An open file, so numpy does not append ".npz" to the temporary name.
-        with open(tmp, "xb") as f:
+        with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
             f.flush()
             os.fsync(f.fileno())

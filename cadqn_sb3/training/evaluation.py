@@ -4,7 +4,7 @@ Every robot of a conflict game acts with the same policy on its own observation
 (decentralised, as in deployment); all episodes run in lockstep so each step is one
 batched forward pass. An *actor* is any ``act(states, masks) -> actions`` with raw
 states ``(k, d)`` (12 or 2 numbers), bool masks ``(k, 5)``: an SB3 model through
-:class:`SB3Actor`, or an exported policy from :mod:`cadqn_sb3.runtime.policy_runner`.
+:class:`SB3Actor`, or an exported policy from :mod:`cadqn_sb3.portable`.
 """
 
 from collections.abc import Callable
@@ -21,6 +21,8 @@ from cadqn_sb3.envs.conflict_instances import optimal_return, sample_instance
 
 if TYPE_CHECKING:
     from stable_baselines3 import DQN
+
+    from cadqn_sb3.training.checkpoint import Checkpoint
 
 Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -153,17 +155,13 @@ class SB3Actor:
             return q_net._predict(obs).cpu().numpy()
 
 
-def load_checkpoint(path: Path) -> tuple["DQN", SB3Actor]:
-    """The SB3 DQN in ``path`` and its :class:`SB3Actor`; ``ValueError`` in one line unless
-    it is a loadable CA-DQN checkpoint."""
-    from stable_baselines3 import DQN
+def load_checkpoint(path: Path, trust: bool = False) -> tuple["DQN | Checkpoint", SB3Actor]:
+    """The model in the SB3 checkpoint ``path`` and its :class:`SB3Actor`; ``ValueError``
+    in one line unless it is a loadable CA-DQN checkpoint. Nothing is unpickled unless
+    ``trust`` (see :mod:`cadqn_sb3.training.checkpoint`)."""
+    from cadqn_sb3.training.checkpoint import load_model
 
-    if not path.is_file():
-        raise ValueError(f"checkpoint not found: {path}")
-    try:
-        model = DQN.load(path, device="cpu")
-    except Exception as err:  # noqa: BLE001 - SB3 raises many kinds on a file it cannot read
-        raise ValueError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
+    model = load_model(Path(path), trust=trust)
     try:
         return model, SB3Actor(model)
     except ValueError as err:

@@ -13,23 +13,17 @@ the exported portable policy (``policy.json`` + ``policy.npz`` + ``policy.onnx``
 import argparse
 import io
 import json
-import shutil
 import sys
 from contextlib import redirect_stdout
 from pathlib import Path
 
 import cadqn_sb3
 import cadqn_sb3.cli
+from cadqn_sb3.files import write_bytes, write_text
+from cadqn_sb3.portable.shipped import SHIPPED
 
-CONFLICT = cadqn_sb3.CONFLICT_ENV_ID
-FREE = cadqn_sb3.CONFLICT_FREE_ENV_ID
-
-#: policy name -> (env id, curriculum stages in order; the last one's best model ships).
-POLICIES = {
-    "conflict_paper": (CONFLICT, ("paper_2", "paper_3", "paper_mixed")),
-    "conflict_extended": (CONFLICT, ("extended_2", "extended_3", "extended_mixed")),
-    "conflict_free": (FREE, ("conflict_free",)),
-}
+#: The env each game trains on.
+ENV_IDS = {"conflict": cadqn_sb3.CONFLICT_ENV_ID, "conflict_free": cadqn_sb3.CONFLICT_FREE_ENV_ID}
 
 
 def run_folder(logs: Path, stage: str, env_id: str) -> Path:
@@ -45,13 +39,13 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
     from cadqn_sb3.export import export_checkpoint
     from cadqn_sb3.training.curve import plot_curve
 
-    env_id, stages = POLICIES[name]
+    env_id, stages = ENV_IDS[SHIPPED[name].game], SHIPPED[name].stages
     runs = [run_folder(logs, s, env_id) for s in stages]
     dest = out / name
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(runs[-1] / "best_model.zip", dest / "model.zip")
+    write_bytes(dest / "model.zip", (runs[-1] / "best_model.zip").read_bytes())
     for f in ("config.yml", "args.yml"):
-        shutil.copy(runs[-1] / env_id / f, dest / f)
+        write_bytes(dest / f, (runs[-1] / env_id / f).read_bytes())
     plot_curve([(s, r) for s, r in zip(stages, runs)], dest / "training_curve.png", f"{name}: {' -> '.join(stages)}")
 
     args = ["evaluate", str(dest / "model.zip"), "--episodes", str(episodes), "--seed", str(seed)]
@@ -60,7 +54,7 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
         code = cadqn_sb3.cli.main([*args, "--json", str(dest / "evaluation.json")])
     if code:
         raise RuntimeError(f"cadqn {' '.join(args)} failed with exit code {code}")
-    (dest / "evaluation.txt").write_text(f"$ cadqn {' '.join(args)}\n{table.getvalue()}")
+    write_text(dest / "evaluation.txt", f"$ cadqn {' '.join(args)}\n{table.getvalue()}")
     print(f"{name}:\n{table.getvalue()}")
 
     export_checkpoint(dest / "model.zip", dest / "policy", onnx=True)
@@ -72,7 +66,7 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
         "cadqn_sb3": cadqn_sb3.__version__,
         "commands": "scripts/train_curriculum.sh (rl-zoo), then python -m cadqn_sb3.training.pretrained",
     }
-    (dest / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
+    write_text(dest / "provenance.json", json.dumps(provenance, indent=2) + "\n")
     return dest
 
 
@@ -82,9 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("cadqn_sb3/pretrained"), help="where the policies go")
     parser.add_argument("--episodes", type=int, default=10_000, help="evaluation instances per robot count")
     parser.add_argument("--seed", type=int, default=0, help="the curriculum's seed (recorded), and the evaluation's")
-    parser.add_argument("--only", choices=sorted(POLICIES), nargs="+", help="package only these")
+    parser.add_argument("--only", choices=sorted(SHIPPED), nargs="+", help="package only these")
     args = parser.parse_args(argv)
-    for name in args.only or POLICIES:
+    for name in args.only or SHIPPED:
         package(name, args.logs, args.out, args.episodes, args.seed)
     return 0
 

@@ -3,7 +3,8 @@
 import argparse
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError
+from cadqn_sb3.cli.args import CliError, add_trust_checkpoint
+from cadqn_sb3.files import check_output
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -13,7 +14,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="turn an SB3 .zip checkpoint into a portable policy (.json + .npz, optionally .onnx)",
         description="Write the policy in CHECKPOINT as POLICY.json (header: game, observation mode, sizes, "
         "action names, layers, provenance, weights hash) and POLICY.npz (weights), which "
-        "cadqn_sb3.runtime.policy_runner runs with numpy only. The export is checked against the "
+        "cadqn_sb3.portable runs with numpy only. The export is checked against the "
         "torch network before anything is written, and files appear only when complete.",
     )
     p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint of a CA-DQN policy (e.g. as rl-zoo writes it)")
@@ -31,6 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also write OUTPUT.onnx (input network_input, output raw q_values), checked with onnxruntime "
         "(default: off)",
     )
+    add_trust_checkpoint(p)
     p.set_defaults(handler=run)
 
 
@@ -43,7 +45,11 @@ def run(args: argparse.Namespace) -> int:
     output = args.output if args.output is not None else args.checkpoint.with_name("policy")
     if output.is_dir():
         output = output / "policy"
-    written = export_checkpoint(args.checkpoint, output, onnx=args.onnx)
+    if output.suffix in (".json", ".npz", ".onnx"):
+        output = output.with_suffix("")
+    for suffix in (".json", ".npz") + ((".onnx",) if args.onnx else ()):
+        check_output(output.with_name(output.name + suffix), "--output")
+    written = export_checkpoint(args.checkpoint, output, onnx=args.onnx, trust=args.trust_checkpoint)
     for path in (written.header, written.weights, written.onnx):
         if path is not None:
             print(f"wrote {path}")

@@ -13,10 +13,11 @@ from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError, positive_int
-from cadqn_sb3.runtime.mission_cli import name_option
-from cadqn_sb3.core import CONFLICT_STATE_SIZE
-from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, DecisionPolicy, check_policy, load_policy, load_policy_pair
+from cadqn_sb3.cli.args import CliError, int_in, positive_int, seed
+from cadqn_sb3.cli.mission import name_option
+from cadqn_sb3.files import check_output_folder
+from cadqn_sb3.portable.shipped import aliases
+from cadqn_sb3.runtime.policies import DecisionPolicy, load_policy, load_policy_pair
 from cadqn_sb3.studies.catalog import STUDIES
 from cadqn_sb3.studies.conflict_study import CASES_PER_RUN, ConflictStudy
 from cadqn_sb3.studies.mission_study import MissionStudy
@@ -24,6 +25,9 @@ from cadqn_sb3.studies.runner import run_study
 from cadqn_sb3.studies.study import Study
 from cadqn_sb3.studies.table import read_rows
 
+#: Most runs per setting (100 x the paper's 100) and worker processes.
+MAX_RUNS = 10_000
+MAX_WORKERS = 64
 #: How a worker loads the mission studies' policies (a picklable function; tests swap it).
 mission_policies = load_policy_pair
 
@@ -32,9 +36,7 @@ def conflict_policies(specs: tuple[str, ...]) -> dict[str, DecisionPolicy]:
     """The conflict policies of the collision study, by their ``--conflict-policy`` spec."""
     out = {}
     for spec in specs:
-        policy = load_policy(spec, CONFLICT_PRETRAINED, "--conflict-policy")
-        check_policy(policy, "conflict", CONFLICT_STATE_SIZE, "--conflict-policy")
-        out[spec] = policy
+        out[spec] = load_policy(spec, "conflict", "--conflict-policy")
     return out
 
 
@@ -56,12 +58,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("name", choices=sorted(STUDIES), metavar="NAME", help=f"the study: {', '.join(STUDIES)}")
-    p.add_argument("--runs", type=positive_int, default=None, metavar="N", help="runs per setting (default: the paper's count, listed below)")
+    p.add_argument("--runs", type=int_in(1, MAX_RUNS), default=None, metavar="N", help=f"runs per setting (default: the paper's count, listed below; at most {MAX_RUNS})")
     p.add_argument("--robots", type=positive_int, nargs="+", default=None, metavar="N",
                    help="swarm sizes to sweep, or the one swarm size of mrt_share / sensing_radius, or the robot counts "
                         "(2..4) of conflict_collisions (default: the paper's: 3..15, 6, 2 3 4)")
-    p.add_argument("--seed", type=int, default=0, help="study seed; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
-    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="N", help=f"worker processes (default: {os.cpu_count() or 1}, the machine's cores)")
+    p.add_argument("--seed", type=seed, default=0, help="study seed, >= 0; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
+    p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=min(os.cpu_count() or 1, MAX_WORKERS), metavar="N", help=f"worker processes (default: {min(os.cpu_count() or 1, MAX_WORKERS)}, the machine's cores; at most {MAX_WORKERS})")
     p.add_argument("--out", type=Path, default=Path("out/studies"), metavar="DIR", help="folder for the CSV tables and the PNG (default: out/studies)")
     p.add_argument("--targets", type=positive_int, default=None, metavar="M", help="targets per mission (default: the study's, 15)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="mission time limit, s (default: the study's: 1200 at 200x200 m, 600 or 300 at 90x90 m)")
@@ -114,7 +116,7 @@ def configure(args: argparse.Namespace) -> tuple[Study, partial]:
     if isinstance(study, ConflictStudy):
         study = _conflict_study(study, args)
         return study, partial(conflict_policies, study.policies)
-    if args.conflict_policy is not None and args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
+    if args.conflict_policy is not None and args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
     return _mission_study(study, args), partial(mission_policies, args.conflict_policy or "extended", args.free_policy)
 
@@ -129,9 +131,8 @@ def _short(text: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``cadqn study``."""
+    check_output_folder(args.out, "--out")
     study, loader = configure(args)
-    if args.out.exists() and not args.out.is_dir():
-        raise CliError(f"--out: {str(args.out)!r} exists and is not a folder")
     runs = args.runs or study.default_runs
     output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress)
     print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")

@@ -9,14 +9,16 @@ value or a failure leaves nothing half-written.
 
 import argparse
 import json
-import os
 from pathlib import Path
 
-from cadqn_sb3.cli import CliError, positive_int
+from cadqn_sb3.cli.args import CliError, int_in, seed
+from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.planners import PLANNER_FACTORIES, USES_POLICIES, make_planner
+from cadqn_sb3.portable.shipped import aliases
 from cadqn_sb3.runtime.config import RIGHT_OF_WAY, MissionConfig
+from cadqn_sb3.runtime.limits import MISSION_LIMITS
 from cadqn_sb3.runtime.mission import run_mission
-from cadqn_sb3.runtime.policies import CONFLICT_PRETRAINED, load_policy_pair
+from cadqn_sb3.runtime.policies import load_policy_pair
 from cadqn_sb3.runtime.result import MissionResult
 from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
@@ -71,6 +73,14 @@ MISSION_OPTIONS = (
     ("--comm-loss", "comm_loss", {"type": float}, "probability a coalition broadcast is lost for one receiver, 0..<1"),
     ("--fail", "fail", {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"}, "disable robot ROBOT (0-based) at time T s; repeatable (default: none)"),
 )
+#: The documented upper bounds (runtime.limits) shown in --help.
+BOUNDS = {
+    "n_robots": f"at most {MISSION_LIMITS['n_robots']} (and as many as fit in the area)",
+    "n_targets": f"at most {MISSION_LIMITS['n_targets']}",
+    "area": f"each at most {MISSION_LIMITS['area']:g}",
+    "grid_size": f"at most {MISSION_LIMITS['grid_size']}",
+    "time_limit": f"at most {MISSION_LIMITS['steps'] * _D.dt:g} s ({MISSION_LIMITS['steps']} control steps of {_D.dt:g} s)",
+}
 #: MissionConfig field -> the option that sets it (to name the option in errors).
 OPTIONS = {field: option for option, field, _, _ in MISSION_OPTIONS}
 
@@ -92,19 +102,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     for option, field, kwargs, text in MISSION_OPTIONS:
         default = getattr(_D, field)
         help_text = text if "(default:" in text else f"{text} (default: {_shown(default)})"
+        if field in BOUNDS:
+            help_text += f", {BOUNDS[field]}"
         kwargs = {"metavar": option[2:].upper().replace("-", "_"), **kwargs} if "choices" not in kwargs else kwargs
         p.add_argument(option, dest=field, default=[] if field == "fail" else default, help=help_text, **kwargs)
-    p.add_argument("--seed", type=int, default=0, help="mission seed: layout, starts, sensor noise (default: 0)")
+    p.add_argument("--seed", type=seed, default=0, help="mission seed: layout, starts, sensor noise; >= 0 (default: 0)")
     p.add_argument(
-        "--conflict-policy", default="extended", metavar="paper|extended|PATH",
+        "--conflict-policy", default=None, metavar="paper|extended|PATH",
         help="conflict policy: a shipped one (paper: 12-number input, extended: 12 numbers + mask) or an exported policy .json (default: extended)",
     )
-    p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
+    p.add_argument("--free-policy", default=None, metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the mission summary as JSON (default: none)")
     p.add_argument("--png", type=Path, default=None, metavar="PATH", help="write the trajectory picture (default: none)")
     p.add_argument("--gif", type=Path, default=None, metavar="PATH", help="write an animation of the mission; needs pillow (default: none)")
     p.add_argument("--trace", type=Path, default=None, metavar="PATH", help="write the trace (.npz: t, robots, headings, alive, hale, area, swarm_radius, targets, need every 0.1 s) (default: none)")
-    p.add_argument("--frames", type=positive_int, default=200, help="most frames in the --gif (default: 200)")
+    p.add_argument("--frames", type=int_in(1, 2000), default=200, help="most frames in the --gif, 1..2000 (default: 200)")
     p.set_defaults(handler=run)
 
 
@@ -124,17 +136,6 @@ def name_option(message: str) -> str:
     if field in OPTIONS:
         return OPTIONS[field] + message[len(field):]
     return message
-
-
-def _check_output(path: Path | None, option: str) -> None:
-    if path is None:
-        return
-    if path.is_dir():
-        raise CliError(f"{option}: {str(path)!r} is a folder, expected a file path")
-    if not path.parent.is_dir():
-        raise CliError(f"{option}: folder {str(path.parent)!r} does not exist")
-    if not os.access(path.parent, os.W_OK):
-        raise CliError(f"{option}: folder {str(path.parent)!r} is not writable")
 
 
 def summary_lines(result: MissionResult) -> list[str]:
@@ -164,23 +165,24 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``cadqn mission``."""
     config = config_from_args(args)
     for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif"), (args.trace, "--trace")):
-        _check_output(path, option)
+        check_output(path, option, create_folders=False)
     if args.gif is not None:
         try:
             import PIL  # noqa: F401
         except ImportError:
             raise CliError("--gif needs pillow (pip install pillow)") from None
-    if args.conflict_policy not in CONFLICT_PRETRAINED and not Path(args.conflict_policy).exists():
-        raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
-    if args.seed < 0:
-        raise CliError(f"--seed: expected an integer >= 0, got {args.seed}")
-    policies = load_policy_pair(args.conflict_policy, args.free_policy) if config.planner in USES_POLICIES else None
+    if config.planner not in USES_POLICIES:
+        for option, value in (("--conflict-policy", args.conflict_policy), ("--free-policy", args.free_policy)):
+            if value is not None:
+                raise CliError(f"{option}: the {config.planner} planner uses no CA-DQN policy; drop {option} or use --planner cadqn")
+    conflict_policy, free_policy = args.conflict_policy or "extended", args.free_policy or "default"
+    if conflict_policy not in aliases("conflict") and not Path(conflict_policy).exists():
+        raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {conflict_policy!r}")
+    policies = load_policy_pair(conflict_policy, free_policy) if config.planner in USES_POLICIES else None
     result = run_mission(config, make_planner(config.planner, policies), args.seed)
     print("\n".join(summary_lines(result)))
     if args.json is not None:
-        tmp = args.json.with_name(args.json.name + ".part")
-        tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
-        os.replace(tmp, args.json)
+        write_text(args.json, json.dumps(result.summary(), indent=2) + "\n")
         print(f"wrote {args.json}")
     if args.trace is not None:
         from cadqn_sb3.runtime.trace import save_trace

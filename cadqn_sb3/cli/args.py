@@ -1,0 +1,50 @@
+"""What the subcommands share: the error type, the one-line parser and argument types."""
+
+import argparse
+
+
+class CliError(Exception):
+    """A bad command-line value; the message names the option and what is valid."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse hook
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def int_in(low: int, high: int | None = None):
+    """argparse type: an integer in ``low..high`` (no upper bound if ``high`` is None)."""
+    valid = f"an integer >= {low}" if high is None else f"an integer in {low}..{high}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {valid}, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"expected {valid}, got {value}")
+        return value
+
+    parse.__name__ = f"int_in_{low}_{high}"
+    return parse
+
+
+#: argparse type: an integer >= 1.
+positive_int = int_in(1)
+#: argparse type: a seed, an integer >= 0 (numpy's generators take no negative seed).
+seed = int_in(0)
+
+
+TRUST_HELP = (
+    "load an SB3 .zip with SB3's full loader, which unpickles its contents and so can run code "
+    "from the file: only for checkpoints you made or trust (default: off; the checkpoint is read "
+    "without unpickling: JSON settings, the package's own policy classes, weights with "
+    "torch.load(weights_only=True))"
+)
+
+
+def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
+    """The ``--trust-checkpoint`` flag of the commands that read SB3 checkpoints."""
+    parser.add_argument("--trust-checkpoint", action="store_true", help=TRUST_HELP)
