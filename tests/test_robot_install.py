@@ -25,8 +25,26 @@ import importlib, importlib.util, json, sys
 import numpy as np
 import cadqn_sb3
 
-def runner():
-    return importlib.import_module("cadqn_sb3.portable")
+from cadqn_sb3.portable import load_pretrained
+
+policy = load_pretrained("conflict_extended")
+action = policy.act(np.array(STATE, np.float32), np.array(MASK))
+print(json.dumps({
+    "action": int(action),
+    "package": cadqn_sb3.__file__,
+    "zoo_config": cadqn_sb3.zoo_config().read_text(),
+    "installed": sorted(m for m in HEAVY if importlib.util.find_spec(m) is not None),
+    "imported": sorted(m for m in HEAVY if m in sys.modules),
+}))
+""".replace("STATE", repr(STATE)).replace("MASK", repr(MASK)).replace("HEAVY", repr(HEAVY))
+
+MISSION = """
+import json
+from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
+from cadqn_sb3.runtime.policies import load_policy_pair
+result = run_mission(MissionConfig(n_robots=3, n_targets=3), CadqnPlanner(load_policy_pair()), seed=2)
+print(json.dumps(result.summary(), sort_keys=True, default=str))
+"""
 
 
 @pytest.fixture(scope="module")
