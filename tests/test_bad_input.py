@@ -49,7 +49,7 @@ COMMAND_CASES = [
     (["study", "time_vs_robots", "--area", "1e6", "1e6"], "--area must be at most 5000 m a side"),
     (["study", "time_vs_robots", "--robots", "10000"], "--robots must be at most 100"),
     # internals that leaked (item 6)
-    (["mission", "--area", "5", "5", "--robots", "1", "--mrt-share", "0"], "--area must be at least the grid spacing (7.5 m) a side"),
+    (["mission", "--area", "4", "4", "--robots", "1", "--mrt-share", "0"], "--area must be at least the grid spacing (4.5 m) a side"),
     (["mission", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
     (["mission", "--fail", "1@0", "--fail", "1@5"], "--fail: robot 1 is failed twice"),
     (["mission", "--clusters", "3"], "--clusters is used only with layout 'clustered'"),
@@ -243,7 +243,7 @@ LIBRARY_CASES = [
     ("ConflictFree grid_size=100000", lambda: gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, grid_size=100000), ValueError, "^grid_size must be at most 50"),
     ("ConflictFree grid_size=(2, 10**6)", lambda: ConflictFreeEnv(grid_size=(2, 10**6)), ValueError, "^grid_size must be at most 50"),
     # messages (item 6)
-    ("MissionConfig(area=(5, 5))", lambda: MissionConfig(n_robots=1, mrt_share=0, area=(5.0, 5.0)), ValueError, "^area must be at least the grid spacing"),
+    ("MissionConfig(area=(4, 4))", lambda: MissionConfig(n_robots=1, mrt_share=0, area=(4.0, 4.0)), ValueError, "^area must be at least the grid spacing"),
     ("MissionConfig(area=(10, 10))", lambda: MissionConfig(area=(10.0, 10.0)), ValueError, "^n_robots: 6 robots .* 10 x 10 m area"),
     ("MissionConfig(fail twice)", lambda: MissionConfig(fail=((1, 0.0), (1, 5.0))), ValueError, "^fail: robot 1 is failed twice"),
     ("MissionConfig(n_clusters, uniform)", lambda: MissionConfig(n_clusters=3), ValueError, "^n_clusters is used only with layout 'clustered'"),
