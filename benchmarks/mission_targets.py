@@ -21,7 +21,7 @@ from cadqn_sb3.runtime.policies import load_policy_pair
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 #: (planner, right of way, safety layer) rows.
-ROWS = (("cadqn", "all", False), ("cadqn", "off-board", False), ("cadqn", "all", True), ("cadqn", "off-board", True), ("coalition", "all", True))
+ROWS = (("cadqn", "off-board", False), ("cadqn", "all", False), ("cadqn", "off-board", True), ("cadqn", "all", True), ("coalition", "off-board", True))
 
 
 def one(args: tuple) -> dict:

@@ -25,9 +25,10 @@ For each operational robot:
    long. Two robots that could step onto one node are at most two spacings apart, which
    the default spacing keeps inside the local sensor's range, so the lower-priority one
    sees the other and gives way: no two robots ever choose one node.
-   With ``right_of_way="off-board"`` the robot's board mates are left out of this rule:
-   on a conflict board the conflict policy alone resolves the moves (the paper's
-   mechanism; a robot may then step into a node a mate leaves in the same step).
+   With ``right_of_way="off-board"`` (the default) the robot's board mates are left out
+   of this rule: on a conflict board the conflict policy alone resolves the moves (the
+   paper's mechanism; a robot may then step into a node a mate leaves in the same step).
+   With ``"all"`` it gives way to board mates too.
 6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
    another; the chosen node is the robot's goal for the next tick (a lattice node as an
    offset from the HALE, so it moves with the swarm; a target node in the world).

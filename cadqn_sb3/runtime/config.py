@@ -15,7 +15,7 @@ from cadqn_sb3.runtime.world import LAYOUTS
 #: that could step onto one node are at most 2 d apart and must sense each other.
 SENSING_MARGIN = 1.0
 #: Whom a CA-DQN robot gives way to: every sensed neighbour, or those off its board.
-RIGHT_OF_WAY = ("all", "off-board")
+RIGHT_OF_WAY = ("off-board", "all")
 
 
 @dataclass(frozen=True)
@@ -62,8 +62,9 @@ class MissionConfig:
     :param planner: decision layer's name, recorded with the results (the command layer
         maps it to a planner; the runtime does not read it).
     :param right_of_way: whom a robot gives way to (:mod:`~cadqn_sb3.runtime.cadqn_planner`):
-        ``all`` sensed neighbours, or ``off-board`` ones only (board mates are left to the
-        conflict policy, as in the paper).
+        ``off-board`` neighbours only (board mates are left to the conflict policy, the
+        paper's mechanism; the default), or ``all`` sensed neighbours (fewer close
+        approaches, but crowded swarms stall).
     :param safety: run the geometric safety layer (a deployment last resort; the paper
         has none). Off, the collisions counted are the decision layer's own.
     :param comm_range: broadcast range of a communicating planner, m (None: unlimited).
@@ -103,7 +104,7 @@ class MissionConfig:
     capacity: int | None = None
     fail: tuple[tuple[int, float], ...] = ()
     planner: str = "cadqn"
-    right_of_way: str = "all"
+    right_of_way: str = "off-board"
     safety: bool = True
     comm_range: float | None = None
     comm_loss: float = 0.0
