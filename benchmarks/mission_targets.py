@@ -4,6 +4,7 @@ with the safety layer off and on, and the coalition baseline (same search pace, 
 time limit). Prints one row per (planner, safety, size) and writes them as JSON.
 
     .venv/bin/python benchmarks/mission_targets.py --seeds 50 --json out/mission_targets.json
+    .venv/bin/python benchmarks/mission_targets.py --seeds 50 --faults   # 3 m noise, 30 % missed, robot 0 fails at 30 s
 """
 
 import argparse
@@ -20,13 +21,15 @@ from cadqn_sb3.runtime import MissionConfig, run_mission
 from cadqn_sb3.runtime.policies import load_policy_pair
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
+#: SPEC section 9's fault setting.
+FAULTS = {"noise": 3.0, "miss_prob": 0.3, "fail": ((0, 30.0),)}
 #: (planner, right of way, safety layer) rows.
 ROWS = (("cadqn", "off-board", False), ("cadqn", "all", False), ("cadqn", "off-board", True), ("cadqn", "all", True), ("coalition", "off-board", True))
 
 
 def one(args: tuple) -> dict:
-    planner, way, safety, n, seed = args
-    cfg = replace(BASE, n_robots=n, planner=planner, right_of_way=way, safety=safety)
+    planner, way, safety, n, seed, faults = args
+    cfg = replace(BASE, n_robots=n, planner=planner, right_of_way=way, safety=safety, **(FAULTS if faults else {}))
     policies = load_policy_pair() if planner in USES_POLICIES else None
     s = run_mission(cfg, make_planner(planner, policies), seed).summary()
     s.update(s.pop("diagnostics"))
@@ -68,8 +71,10 @@ def main() -> None:
     p.add_argument("--sizes", type=int, nargs="+", default=[3, 6, 10, 15])
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--faults", action="store_true", help="the fault setting, default CA-DQN with and without the layer")
     a = p.parse_args()
-    jobs = [(pl, way, sf, n, s) for pl, way, sf in ROWS for n in a.sizes for s in range(a.seeds)]
+    rows = ROWS if not a.faults else (("cadqn", "off-board", False), ("cadqn", "off-board", True))
+    jobs = [(pl, way, sf, n, s, a.faults) for pl, way, sf in rows for n in a.sizes for s in range(a.seeds)]
     with ProcessPoolExecutor(a.workers) as pool:
         rows = list(pool.map(one, jobs, chunksize=4))
     summary = table(rows)

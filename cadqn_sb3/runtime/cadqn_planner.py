@@ -66,6 +66,9 @@ _STAY = 4
 class CadqnPlanner:
     """The CA-DQN stack (see the module doc) behind the planner interface.
 
+    After each decision ``last_plans`` holds every robot's plan of that tick (its own
+    and goal cells, SI verdict, board, state, mask), for inspection.
+
     :param policies: the conflict and conflict-free policies.
     """
 
