@@ -241,11 +241,15 @@ class Mission:
         return pi_velocity(self.robots, reference, feed, self.config.motion)
 
     def _count_collisions(self) -> None:
+        """Pairs of operational robots closer than the safety distance (each approach
+        once) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
+        counts them from the trace."""
         pos, alive = self.robots.position, self.robots.alive
         rel = pos[None, :, :] - pos[:, None, :]
         d2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+        d2[~(alive[:, None] & alive[None, :])] = np.inf
         np.fill_diagonal(d2, np.inf)
-        if len(pos) > 1:
+        if alive.sum() > 1:
             self.min_separation = min(self.min_separation, float(np.sqrt(d2.min())))
         now = d2 < self.config.safety_distance**2
         self.collisions += int(np.triu(now & ~self._close).sum())

@@ -15,8 +15,8 @@ class MissionResult:
 
     ``completion_time`` (s) is None unless ``success`` (every target neutralised within the
     time limit); ``neutralised_at`` holds each target's time (NaN if never); ``visits`` the
-    counted visits ``(time, target, robot)`` in order; ``collisions`` counts robot pairs
-    coming closer than the safety distance (each approach once; with the safety layer
+    counted visits ``(time, target, robot)`` in order; ``collisions`` counts pairs of operational
+    robots coming closer than the safety distance (each approach once; with the safety layer
     off too), ``min_separation`` the closest any pair came (m); ``deflections`` and
     ``holds`` the safety layer's robot-steps, ``robot_steps`` the operational robot-steps
     (the share's denominator); ``containment`` the trace's box and area check
