@@ -227,18 +227,14 @@ class CadqnPlanner:
         for r in nb_ids:
             if self._rank(r) < self._rank(k):  # higher priority: keep clear of every node it can step to
                 here = cells[r]
-                for dx, dy in MOVES[:4]:
-                    g = lattice.node(here[0] + int(dx), here[1] + int(dy))
-                    if g >= 0:
-                        avoid.append(positions[g][None, :])
+                reach = [lattice.node(here[0] + int(dx), here[1] + int(dy)) for dx, dy in MOVES[:4]]
+                avoid.append(positions[[g for g in reach if g >= 0]])
         avoid = np.concatenate(avoid)
-        for a in range(N_ACTIONS):
-            if a == _STAY:
-                continue
-            point = destinations[a][0]
-            if np.any(np.hypot(*(avoid - point).T) < self.clearance):
-                allowed[a] = False
-        return allowed
+        points = np.array([d[0] for d in destinations])  # (5, 2)
+        gap = points[:, None, :] - avoid[None, :, :]
+        blocked = ((gap[..., 0] ** 2 + gap[..., 1] ** 2) < self.clearance**2).any(axis=1)
+        blocked[_STAY] = False
+        return allowed & ~blocked
 
     def _rank(self, r: int) -> int:
         """Robot ``r``'s priority this tick (0 first): ids in order, rotating by one each

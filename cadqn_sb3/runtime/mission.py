@@ -163,15 +163,16 @@ class Mission:
         """One control step: motion, safety layer, HALE, capture, accounting, trace."""
         self._check_running()
         cfg, robots = self.config, self.robots
-        velocity = self._velocity_commands()
-        psi_d, command = command_heading(robots, velocity)
         lo, hi = self._region()
+        velocity = self._velocity_commands(lo, hi)
+        psi_d, command = command_heading(robots, velocity)
+        guarded = self.safety.guarded(robots.position) if self.safety is not None else None
         if self.safety is not None:
-            psi_d = self.safety.deflect(robots.position, psi_d, robots.alive & (command > 1e-6), lo, hi, cfg.v_max * cfg.dt)
+            psi_d = self.safety.deflect(robots.position, psi_d, robots.alive & (command > 1e-6), lo, hi, cfg.v_max * cfg.dt, guarded)
         turn(robots, psi_d, cfg.motion)
         speed = drive_speed(robots, psi_d, command, cfg.motion)
         if self.safety is not None:
-            speed = self.safety.limit(robots.position, robots.heading, speed)
+            speed = self.safety.limit(robots.position, robots.heading, speed, guarded)
             robots.speed = speed
         speed = fence(robots, speed, *self._fence(), cfg.dt)
         self.distance += advance(robots, speed, cfg.motion)
@@ -225,15 +226,15 @@ class Mission:
             hi = np.minimum(hi, self.hale.position + half)
         return lo, hi
 
-    def _velocity_commands(self) -> np.ndarray:
-        """``(N, 2)`` velocity commands toward the moving reference points."""
+    def _velocity_commands(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """``(N, 2)`` velocity commands toward the moving reference points, each kept in
+        its region ``[lo, hi]``."""
         frame = np.where(self._relative[:, None], self.hale.position, 0.0)
         frame_velocity = np.where(self._relative[:, None], self.hale.velocity, 0.0)
         span = self._t1 - self._t0
         s = np.clip((self.time - self._t0) / span, 0.0, 1.0)
         travel = self._goal - self._start
         reference = frame + self._start + travel * s[:, None]
-        lo, hi = self._region()
         feed = frame_velocity + np.where((s < 1.0)[:, None], travel / span[:, None], 0.0)
         # a reference held at the region's edge does not carry the robot on across it
         feed = np.where(((reference <= lo) & (feed < 0)) | ((reference >= hi) & (feed > 0)), 0.0, feed)

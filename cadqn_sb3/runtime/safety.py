@@ -43,7 +43,9 @@ class SafetyLayer:
     deflections: int = 0
     holds: int = 0
 
-    def _guarded(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def guarded(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``rel[i, j] = p_j - p_i`` and the ``(N, N)`` pairs inside the guard distance
+        (computed once a step and handed to :meth:`deflect` and :meth:`limit`)."""
         rel = positions[None, :, :] - positions[:, None, :]  # rel[i, j] = p_j - p_i
         d2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
         near = d2 < self.guard**2
@@ -51,12 +53,13 @@ class SafetyLayer:
         return rel, near
 
     def deflect(
-        self, positions: np.ndarray, psi_d: np.ndarray, moving: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None, reach: float = 0.0
+        self, positions: np.ndarray, psi_d: np.ndarray, moving: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
+        reach: float = 0.0, guarded: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Desired headings turned away from guarded neighbours (see module doc); with
         ``lo``/``hi`` ``(N, 2)`` a candidate may not take a robot out of that box within
         ``reach`` m (one step at full speed)."""
-        rel, near = self._guarded(positions)
+        rel, near = guarded if guarded is not None else self.guarded(positions)
         rows = np.flatnonzero(near.any(axis=1) & moving)
         if rows.size == 0:
             return psi_d
@@ -75,9 +78,10 @@ class SafetyLayer:
         self.deflections += int(change.sum())
         return out
 
-    def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        """Speeds with every robot held whose heading approaches a guarded neighbour."""
-        rel, near = self._guarded(positions)
+    def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Speeds with every robot held whose heading approaches a guarded neighbour
+        (``guarded``: :meth:`guarded` of these positions, if already computed)."""
+        rel, near = guarded if guarded is not None else self.guarded(positions)
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1)
         approach = (np.einsum("ijk,ik->ij", rel, h) > 0) & near
         hold = approach.any(axis=1) & (speed > 0)
