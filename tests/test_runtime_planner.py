@@ -100,3 +100,34 @@ def test_two_robots_that_sense_each_other_build_the_same_board(seed, n):
     for k in range(n):
         for m in views[k]:
             assert views[k][m] == views[m][m] == nodes[m]
+
+
+class RandomGoals(ScriptedPlanner):
+    """Sends every robot to its own random point, world or HALE-relative, anywhere (even
+    far outside the box and the area), every decision."""
+
+    keeps_swarm_box = True
+
+    def __init__(self, seed: int):
+        super().__init__([0.0, 0.0])
+        self.rng = np.random.default_rng(seed)
+
+    def decide(self, obs: Observation) -> Commands:
+        n = len(obs.robots)
+        self.decisions += n
+        goal = self.rng.uniform(-80.0, 130.0, (n, 2))
+        return Commands(goal, self.rng.uniform(size=n) < 0.5, obs.time + self.rng.uniform(0.1, 3.0, n))
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 8), safety=st.booleans())
+def test_no_command_takes_a_robot_out_of_its_box_or_the_area(seed, n, safety):
+    """Whatever a box-keeping planner commands, every robot stays inside the box (1 m
+    tolerance) and the area at every 0.1 s step, checked from the trace."""
+    cfg = MissionConfig(n_robots=n, n_targets=2, mrt_share=0.0, area=(50.0, 40.0), time_limit=15.0, safety=safety)
+    mission = Mission(cfg, RandomGoals(seed))
+    mission.reset(seed=seed)
+    while not mission.done:
+        mission.step()
+    check = mission.result().containment
+    assert check["box_violations"] == 0 and check["area_violations"] == 0
