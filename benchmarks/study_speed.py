@@ -15,6 +15,7 @@ the full study instead. The machine is shared; the figure is for this run.
     python benchmarks/study_speed.py --runs 4                    # shipped policies
     python benchmarks/study_speed.py --runs 4 --policies double  # the tests' greedy stand-in
     python benchmarks/study_speed.py --runs 100 --out DIR        # the full study, tables kept in DIR
+    python benchmarks/study_speed.py --runs 5 --compare-ray      # local pool vs Ray, same run
 """
 
 import argparse
@@ -48,6 +49,7 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help=f"worker processes (default: {os.cpu_count()})")
     parser.add_argument("--policies", choices=("shipped", "double"), default="shipped", help="policies to run (default: shipped)")
     parser.add_argument("--out", type=Path, default=None, help="keep the tables in this new folder (default: a temporary one)")
+    parser.add_argument("--compare-ray", action="store_true", help="also run the same study on a local Ray (--executor ray) and report the ratio")
     args = parser.parse_args()
     if not 1 <= args.runs <= FULL_RUNS:
         parser.error(f"--runs must be 1..{FULL_RUNS}, got {args.runs}")
@@ -69,6 +71,7 @@ def main() -> int:
         run_study(study, args.runs, 0, out, args.workers, load, progress=False)
         t_start = time.perf_counter() - t0
         summary = output.summary.read_text().splitlines()
+        local_csv = output.table.read_bytes()
     n_settings = len(study.settings())
     full = t_start + (t_runs - t_start) * FULL_RUNS / args.runs
     print(f"policies: {args.policies}; {args.workers} workers on {os.cpu_count()} cores")
@@ -79,6 +82,13 @@ def main() -> int:
           f"= {full:.0f} s = {full / 60:.1f} min (target < 15 min)")
     print("summary per swarm size:")
     print("\n".join("  " + line for line in summary))
+    if args.compare_ray:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            on_ray = run_study(study, args.runs, 0, Path(tmp), args.workers, load, progress=False, executor="ray")
+            t_ray = time.perf_counter() - t0
+            same = on_ray.table.read_bytes() == local_csv
+        print(f"ray: {t_ray:.1f} s wall vs local pool {t_runs:.1f} s: {t_ray / t_runs:.2f}x (target <= 1.3x); same CSV: {same}")
     return 0
 
 

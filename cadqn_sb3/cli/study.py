@@ -63,6 +63,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="swarm sizes to sweep, or the one swarm size of mrt_share / sensing_radius, or the robot counts "
                         "(2..4) of conflict_collisions (default: the paper's: 3..15, 6, 2 3 4)")
     p.add_argument("--seed", type=seed, default=0, help="study seed, >= 0; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local", help="where the missions run: local (a process pool of --workers) or ray (Ray tasks; needs the [cluster] extra) (default: local)")
+    p.add_argument("--address", default=None, metavar="ADDR", help="with --executor ray: the Ray cluster to use, e.g. auto or ray://HEAD:10001 (default: a local Ray on --workers CPUs)")
     p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=min(os.cpu_count() or 1, MAX_WORKERS), metavar="N", help=f"worker processes (default: {min(os.cpu_count() or 1, MAX_WORKERS)}, the machine's cores; at most {MAX_WORKERS})")
     p.add_argument("--out", type=Path, default=Path("out/studies"), metavar="DIR", help="folder for the CSV tables and the PNG (default: out/studies)")
     p.add_argument("--targets", type=positive_int, default=None, metavar="M", help="targets per mission (default: the study's, 15)")
@@ -134,7 +136,10 @@ def run(args: argparse.Namespace) -> int:
     check_output_folder(args.out, "--out")
     study, loader = configure(args)
     runs = args.runs or study.default_runs
-    output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress)
+    if args.address is not None and args.executor != "ray":
+        raise CliError("--address: only with --executor ray")
+    output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress,
+                       executor=args.executor, address=args.address)
     print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")
     for row in read_rows(output.summary)[1]:
         print("  " + ", ".join(f"{k}={_short(v)}" for k, v in row.items()))

@@ -189,6 +189,8 @@ def run_study(
     progress: bool = True,
     on_row: Callable[[int], None] | None = None,
     notice: Callable[[str], None] = _say,
+    executor: str = "local",
+    address: str | None = None,
 ) -> StudyOutput:
     """Run (or resume) ``study`` with ``runs`` runs per setting into folder ``out``.
 
@@ -197,18 +199,20 @@ def run_study(
     :param on_row: called with the number of rows written so far after each one
         (e.g. a progress hook; it may raise ``KeyboardInterrupt`` to stop the study).
     :param notice: reports, in one line, rows dropped from a damaged table.
+    :param executor: ``local`` (a process pool of ``workers``) or ``ray``
+        (:mod:`~cadqn_sb3.studies.ray_executor`; ``address`` names an existing cluster).
     :raises ValueError: one line, if another study is writing into ``out``, the table
         cannot be resumed, or it holds another study, seed or settings.
     """
     out.mkdir(parents=True, exist_ok=True)
     lock = lock_folder(out)
     try:
-        return _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, lock)
+        return _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, lock, executor, address)
     finally:
         os.close(lock)
 
 
-def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, lock) -> StudyOutput:
+def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, lock, executor="local", address=None) -> StudyOutput:
     table = out / f"{study.name}.csv"
     tasks = plan(study, runs, study_seed)
     try:
@@ -223,7 +227,11 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
     appender: RowAppender | None = None
     written = 0
     pool = None
-    if workers > 1 and len(todo) > 1:
+    if executor == "ray":
+        from cadqn_sb3.studies.ray_executor import ray_rows
+
+        results = ray_rows(study, loader, todo, _execute, address, workers) if todo else iter(())
+    elif workers > 1 and len(todo) > 1:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         pool = multiprocessing.get_context(method).Pool(min(workers, len(todo)), initializer=_init_worker, initargs=(study, loader, lock if method == "fork" else None))
         results = pool.imap_unordered(_work, todo)
@@ -243,6 +251,8 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
         if pool is not None:
             pool.terminate()
             pool.join()
+        if hasattr(results, "close"):
+            results.close()  # a Ray generator: cancel what is left, shut Ray down
         if appender is not None:
             appender.close()
         bar.close()
