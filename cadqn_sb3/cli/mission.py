@@ -1,8 +1,10 @@
 """``cadqn mission``: run one swarm mission with the exported policies and report it.
 
-Prints a summary (completion time, success, collisions, safety interventions, distance
-travelled, per-target neutralisation times); ``--json`` writes the full summary,
-``--png`` the trajectory picture, ``--gif`` an animation. Every option is checked before
+Prints a summary (completion time, success, collisions with the safety layer on or off,
+safety interventions, box and area containment, state agreement, distance travelled,
+per-target neutralisation times); ``--json`` writes the full summary, ``--trace`` the
+0.1 s trace, ``--png`` the picture drawn from it, ``--gif`` an animation. The planner is
+chosen by name (:mod:`cadqn_sb3.planners`). Every option is checked before
 the mission runs, and every file is written to a temporary name and renamed, so a bad
 value or a failure leaves nothing half-written.
 """
