@@ -118,8 +118,15 @@ def test_packaging_writes_every_shipped_file(curriculum):
     assert out.returncode == 0, out.stderr[-3000:]
     folder = curriculum / "pretrained" / "conflict_paper"
     expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
-                "policy.json", "policy.npz", "policy.onnx", "provenance.json"}
+                "policy.json", "policy.npz", "policy.onnx", "provenance.json", "README.md"}
     assert expected <= {p.name for p in folder.iterdir()}
+    assert "library_name: stable-baselines3" in (folder / "README.md").read_text()
+    # the rl-zoo layout of the fresh package: enjoy loads it as it loads the shipped one
+    zoo_run = curriculum / "pretrained" / "rl_zoo" / "dqn" / f"{ENV}_1"
+    assert (zoo_run / f"{ENV}.zip").resolve() == (folder / "model.zip").resolve()
+    enjoyed = zoo("enjoy", "--env", ENV, "-f", "pretrained/rl_zoo", "--exp-id", "1", "--no-render", "-n", "20",
+                  "--num-threads", "1", cwd=curriculum)
+    assert f"{ENV}_1/{ENV}.zip" in enjoyed
     report = json.loads((folder / "evaluation.json").read_text())
     assert [s["episodes"] for s in report["scores"]] == [20, 20, 20]
     provenance = json.loads((folder / "provenance.json").read_text())

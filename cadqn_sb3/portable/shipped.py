@@ -14,6 +14,9 @@ from cadqn_sb3.portable.format import PolicyFileError
 from cadqn_sb3.portable.runner import Policy, load
 
 PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
+#: rl-zoo's folder layout of the shipped policies (``rl_zoo3.enjoy -f``): symlinks into
+#: :data:`PRETRAINED_DIR` (``cadqn_sb3.training.pretrained`` writes them).
+ZOO_DIR = PRETRAINED_DIR / "rl_zoo"
 
 
 @dataclass(frozen=True)
@@ -25,6 +28,8 @@ class ShippedPolicy:
     :param obs_mode: the observation it reads (``"paper"`` or ``"extended"``).
     :param alias: the name the command line accepts for it.
     :param stages: the rl-zoo curriculum stages in order; the last one's best model ships.
+    :param exp_id: its experiment id in the rl-zoo layout :data:`ZOO_DIR`
+        (``dqn/<env id>_<exp_id>/``, for ``rl_zoo3.enjoy --exp-id``).
     """
 
     name: str
@@ -32,15 +37,16 @@ class ShippedPolicy:
     obs_mode: str
     alias: str
     stages: tuple[str, ...]
+    exp_id: int
 
 
 #: Shipped policies by folder name.
 SHIPPED: dict[str, ShippedPolicy] = {
     p.name: p
     for p in (
-        ShippedPolicy("conflict_paper", "conflict", "paper", "paper", ("paper_2", "paper_3", "paper_mixed")),
-        ShippedPolicy("conflict_extended", "conflict", "extended", "extended", ("extended_2", "extended_3", "extended_mixed")),
-        ShippedPolicy("conflict_free", "conflict_free", "paper", "default", ("conflict_free",)),
+        ShippedPolicy("conflict_paper", "conflict", "paper", "paper", ("paper_2", "paper_3", "paper_mixed"), 1),
+        ShippedPolicy("conflict_extended", "conflict", "extended", "extended", ("extended_2", "extended_3", "extended_mixed"), 2),
+        ShippedPolicy("conflict_free", "conflict_free", "paper", "default", ("conflict_free",), 1),
     )
 }
 

@@ -1,0 +1,1 @@
+../../../../conflict_paper/config.yml

@@ -1,0 +1,1 @@
+../../../../conflict_extended/config.yml
