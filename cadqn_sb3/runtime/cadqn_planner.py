@@ -203,9 +203,8 @@ class CadqnPlanner:
             state = conflict_state(0, pos, tgt, (ox, oy))
             mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
         else:
-            missing = {(int(x), int(y)) for y, x in zip(*np.nonzero(lattice.index < 0))}
             state = conflict_free_state(own, goal)
-            mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | missing)
+            mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
         destinations = [(positions[lattice.node(*own)], False)] * N_ACTIONS
         for a in np.flatnonzero(mask):
             g = lattice.node(own[0] + int(MOVES[a, 0]), own[1] + int(MOVES[a, 1]))

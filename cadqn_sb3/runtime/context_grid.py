@@ -18,6 +18,7 @@ downwards as positive); :func:`deformation_matrices` gives them for any grid.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -50,6 +51,11 @@ class Lattice:
     @property
     def size(self) -> int:
         return self.index.shape[0]
+
+    @cached_property
+    def missing(self) -> frozenset[tuple[int, int]]:
+        """Grid coordinates ``(x, y)`` of the nodes not generated (computed once)."""
+        return frozenset((int(x), int(y)) for y, x in zip(*np.nonzero(self.index < 0)))
 
     def node(self, x: int, y: int) -> int:
         """Node number at grid coordinates ``(x, y)``, -1 if off the grid or not generated."""
