@@ -1,7 +1,7 @@
 """cadqn-sb3: CA-DQN for decentralised swarm search and neutralisation, on Stable-Baselines3.
 
-Importing the package registers ``CADQN-Conflict-v0`` and ``CADQN-ConflictFree-v0`` with
-Gymnasium. The swarm runtime (:mod:`cadqn_sb3.runtime`) needs numpy only, so
+Importing the package registers ``CADQN-Conflict-v0``, ``CADQN-ConflictFree-v0`` and
+``CADQN-Mission-v0`` (one robot of the swarm mission) with Gymnasium. The swarm runtime (:mod:`cadqn_sb3.runtime`) needs numpy only, so
 registration is skipped where Gymnasium is not installed (e.g. on a robot computer).
 """
 
@@ -11,6 +11,7 @@ __version__ = "0.1.0"
 
 CONFLICT_ENV_ID = "CADQN-Conflict-v0"
 CONFLICT_FREE_ENV_ID = "CADQN-ConflictFree-v0"
+MISSION_ENV_ID = "CADQN-Mission-v0"
 CONFLICT_MAX_STEPS = 20
 CONFLICT_FREE_MAX_STEPS = 40
 
@@ -53,6 +54,8 @@ def _register() -> None:
             entry_point="cadqn_sb3.envs.conflict_free_env:ConflictFreeEnv",
             max_episode_steps=CONFLICT_FREE_MAX_STEPS,
         )
+    if MISSION_ENV_ID not in gymnasium.registry:  # truncated by the mission's own time limit
+        gymnasium.register(id=MISSION_ENV_ID, entry_point="cadqn_sb3.envs.mission_env:MissionEnv")
 
 
 _register()

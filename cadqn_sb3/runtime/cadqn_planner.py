@@ -40,9 +40,22 @@ it takes itself (the swarm searches together).
 
 import numpy as np
 
-from cadqn_sb3.core import MOVES, N_ACTIONS, conflict_free_state, conflict_state, move_mask
+from cadqn_sb3.core import (
+    CONFLICT_STATE_SIZE,
+    FREE_STATE_SIZE,
+    MOVES,
+    N_ACTIONS,
+    conflict_free_state,
+    conflict_state,
+    move_mask,
+)
 from cadqn_sb3.runtime.allocation import allocate
-from cadqn_sb3.runtime.context_grid import Lattice, assign_nodes, build_lattice, deformed_positions
+from cadqn_sb3.runtime.context_grid import (
+    Lattice,
+    assign_nodes,
+    build_lattice,
+    deformed_positions,
+)
 from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
@@ -69,12 +82,13 @@ class CadqnPlanner:
     After each decision ``last_plans`` holds every robot's plan of that tick (its own
     and goal cells, SI verdict, board, state, mask), for inspection.
 
-    :param policies: the conflict and conflict-free policies.
+    :param policies: the conflict and conflict-free policies (None: a planner that
+        only plans, for an environment whose agents choose the moves).
     """
 
     keeps_swarm_box = True
 
-    def __init__(self, policies: PolicyPair):
+    def __init__(self, policies: PolicyPair | None):
         self.policies = policies
         self.decisions = 0
         self.messages = 0
@@ -110,38 +124,53 @@ class CadqnPlanner:
     # -- one decision ----------------------------------------------------------------
 
     def decide(self, obs: Observation) -> Commands:
+        """Plan every robot, let the policies act, turn the moves into commands."""
+        plans = self.plan(obs)
+        return self.commands(obs, plans, self.act(plans))
+
+    def plan(self, obs: Observation) -> dict[int, dict | None]:
+        """Every operational robot's plan of this decision (steps 1-5 of the module
+        doc): own and goal cells, SI verdict, board, state, mask, each action's
+        destination; None for a robot left without a node. Also kept in ``last_plans``."""
         cfg, mem = self.cfg, self.beliefs
         self._tick = int(round(obs.time / cfg.decision_period))
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
-        lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
+        lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
         failed = mem.presumed_failed(obs.time)
         inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
         live = mem.known & (mem.need > 0)
         goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position)
-        n = cfg.n_robots
-        offsets = obs.robots - obs.hale  # a robot that cannot decide holds its place in the swarm
-        relative = np.ones(n, dtype=bool)
-        plans = {k: self._plan(obs, k, lattice, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
+        plans = {int(k): self._plan(obs, k, lattice, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
         self._measure_agreement(plans)
         self.last_plans = plans
-        for conflict, policy in ((True, self.policies.conflict), (False, self.policies.conflict_free)):
-            ks = [k for k, p in plans.items() if p is not None and p["conflict"] == conflict]
-            if not ks:
-                continue
-            states = np.stack([plans[k]["state"] for k in ks]).astype(np.float32)
-            masks = np.stack([plans[k]["mask"] for k in ks])
-            actions = np.asarray(policy.act(states, masks), dtype=np.int64)
-            for k, a in zip(ks, actions):
-                if not masks[ks.index(k)][a]:
-                    raise ValueError(f"the {'conflict' if conflict else 'conflict-free'} policy chose a masked action {a}")
-                point, on_target = plans[k]["destinations"][a]
-                offsets[k] = point if on_target else point - obs.hale
-                relative[k] = not on_target
-            if conflict:
-                self.conflict_decisions += len(ks)
         self.decisions += len(plans)
-        arrive = np.full(n, obs.time + MOVE_SHARE * cfg.decision_period)
+        self.conflict_decisions += sum(p is not None and p["conflict"] for p in plans.values())
+        return plans
+
+    def act(self, plans: dict[int, dict | None]) -> dict[int, int]:
+        """Each planned robot's move from its policy (step 6): all conflict states in one
+        ``act`` call, all conflict-free states in another; ``ValueError`` if a policy
+        picks a masked move."""
+        if self.policies is None:
+            raise RuntimeError("this CadqnPlanner has no policies: it plans only (give it a PolicyPair to act)")
+        return act_on_states(self.policies, *plan_arrays(plans))
+
+    def commands(self, obs: Observation, plans: dict[int, dict | None], actions: dict[int, int]) -> Commands:
+        """The commands for the robots' moves: the node each move leads to (a lattice
+        node as an offset from the HALE, a target node in the world). A robot without a
+        plan or a move holds its place in the swarm; a masked move is a STAY."""
+        n = self.cfg.n_robots
+        offsets = obs.robots - obs.hale
+        relative = np.ones(n, dtype=bool)
+        for k, a in actions.items():
+            plan = plans.get(k)
+            if plan is None:
+                continue
+            point, on_target = plan["destinations"][a if plan["mask"][a] else _STAY]
+            offsets[k] = point if on_target else point - obs.hale
+            relative[k] = not on_target
+        arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 
     def _plan(self, obs: Observation, k: int, lattice: Lattice, failed: np.ndarray, targets: np.ndarray, goal_xy: np.ndarray) -> dict | None:
@@ -215,6 +244,7 @@ class CadqnPlanner:
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
+            "neighbours": nb_cells, "targets": [(xy(g), int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
         }
 
     def _right_of_way(self, obs, k, nb_ids, cells, lattice, positions, destinations) -> np.ndarray:
@@ -254,3 +284,33 @@ class CadqnPlanner:
                 own_signs = np.sign(np.subtract(mate["goal"], mate["own"]))
                 self._agreement[2] += bool(np.array_equal(np.sign(np.subtract(goal_m, cell_m)), own_signs))
                 self._agreement[3] += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
+
+
+def plan_arrays(plans: dict[int, dict | None]) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+    """The planned robots' ids, conflict flags, states (zero-padded to the conflict
+    state's size) and masks, in id order."""
+    ks = [k for k in sorted(plans) if plans[k] is not None]
+    conflict = np.array([plans[k]["conflict"] for k in ks], dtype=bool)
+    states = np.zeros((len(ks), CONFLICT_STATE_SIZE), dtype=np.float32)
+    for row, k in enumerate(ks):
+        state = plans[k]["state"]
+        states[row, : len(state)] = state
+    masks = np.array([plans[k]["mask"] for k in ks], dtype=bool).reshape(len(ks), N_ACTIONS)
+    return ks, conflict, states, masks
+
+
+def act_on_states(policies: PolicyPair, robots: list[int], conflict: np.ndarray, states: np.ndarray, masks: np.ndarray) -> dict[int, int]:
+    """The CA-DQN policies' moves for ``robots``: the conflict policy on the rows flagged
+    ``conflict`` (12 numbers), the conflict-free policy on the others (the first 2), each
+    in one batched call; ``ValueError`` if a policy picks a masked move."""
+    actions: dict[int, int] = {}
+    for flag, policy, size in ((True, policies.conflict, CONFLICT_STATE_SIZE), (False, policies.conflict_free, FREE_STATE_SIZE)):
+        rows = np.flatnonzero(conflict == flag)
+        if not rows.size:
+            continue
+        chosen = np.asarray(policy.act(states[rows, :size], masks[rows]), dtype=np.int64)
+        for row, a in zip(rows, chosen):
+            if not masks[row, a]:
+                raise ValueError(f"the {'conflict' if flag else 'conflict-free'} policy chose a masked action {a}")
+            actions[robots[row]] = int(a)
+    return actions

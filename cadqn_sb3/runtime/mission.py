@@ -104,6 +104,7 @@ class Mission:
         self.robot_steps = 0
         self._close = np.zeros((n, n), dtype=bool)
         self.collisions, self.min_separation = 0, math.inf
+        self.close_onsets = np.zeros(n, dtype=np.int64)  # per robot: approaches closer than the safety distance
         self._new_visits: list = []
         self._goal = self.robots.position.copy()
         self._start = self.robots.position.copy()
@@ -243,7 +244,7 @@ class Mission:
 
     def _count_collisions(self) -> None:
         """Pairs of operational robots closer than the safety distance (each approach
-        once) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
+        once; ``close_onsets`` counts them per robot) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
         counts them from the trace."""
         pos, alive = self.robots.position, self.robots.alive
         rel = pos[None, :, :] - pos[:, None, :]
@@ -253,7 +254,9 @@ class Mission:
         if alive.sum() > 1:
             self.min_separation = min(self.min_separation, float(np.sqrt(d2.min())))
         now = d2 < self.config.safety_distance**2
-        self.collisions += int(np.triu(now & ~self._close).sum())
+        onset = now & ~self._close
+        self.collisions += int(np.triu(onset).sum())
+        self.close_onsets += onset.sum(axis=1)
         self._close = now
 
     def _record(self) -> None:

@@ -4,7 +4,8 @@ they still need; red while live, green once neutralised), each robot's path with
 start (circle) and end (triangle along its heading, or a cross for a robot lost), the
 HALE's path (dashed black) and the swarm box around it.
 
-:func:`save_png` draws the whole mission; :func:`save_gif` animates it. matplotlib is
+:func:`save_png` draws the whole mission, :func:`render_rgb` the same as an array;
+:func:`save_gif` animates it. matplotlib is
 imported only inside them, through its object API (``Figure`` on an Agg canvas): no
 pyplot, no global backend switch, so drawing works headless and leaves a notebook's
 backend alone. Both write atomically and leave nothing behind on error.
@@ -20,7 +21,7 @@ import numpy as np
 from cadqn_sb3.files import atomic_path
 from cadqn_sb3.runtime.trace import Trace
 
-__all__ = ["save_gif", "save_png"]
+__all__ = ["render_rgb", "save_gif", "save_png"]
 
 #: The final picture: a 7 x 7 in figure at 120 dpi (840 x 840 px).
 PNG_INCHES, PNG_DPI = 7.0, 120
@@ -47,6 +48,15 @@ def save_png(trace: Trace, path: str | Path, title: str | None = None) -> Path:
         _Scene(fig, trace, title=title, trail_seconds=None, fontsize=8).show(trace.n_samples - 1)
         fig.savefig(tmp, format="png", dpi=PNG_DPI)
     return Path(path)
+
+
+def render_rgb(trace: Trace, inches: float = 5.0, dpi: float = 80, title: str | None = None) -> np.ndarray:
+    """The picture :func:`save_png` draws, as an ``(H, W, 3)`` uint8 array (an
+    environment's ``rgb_array`` frame; 400 x 400 px by default)."""
+    fig = _figure(inches, dpi)
+    _Scene(fig, trace, title=title, trail_seconds=None, fontsize=7).show(trace.n_samples - 1)
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 
 
 def save_gif(
