@@ -34,5 +34,5 @@ def test_every_dotted_path_a_zoo_config_names_imports(config):
         module, _, name = path.rpartition(".")
         try:
             getattr(importlib.import_module(module), name)
-        except ImportError:  # a module path, e.g. --gym-packages cadqn_sb3.x
+        except (ImportError, AttributeError):  # a module path, e.g. python -m cadqn_sb3.training.zoo
             importlib.import_module(path)

@@ -107,8 +107,9 @@ def assert_same_trace(a, b):
 # -- registration and checkers --------------------------------------------------------------
 
 
-def test_importing_the_package_registers_every_game():
-    assert {i for i in gym.registry if i.startswith("CADQN-")} == set(ENV_IDS)
+def test_importing_the_package_registers_every_game_and_the_mission():
+    # the mission's own tests (test_swarm_mission_env.py) cover CADQN-Mission-v0
+    assert {i for i in gym.registry if i.startswith("CADQN-")} == {*ENV_IDS, cadqn_sb3.MISSION_ENV_ID}
 
 
 def test_registered_step_limits():

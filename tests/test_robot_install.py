@@ -113,5 +113,5 @@ def test_zoo_config_finds_the_shipped_yaml_and_names_them_when_asked_for_another
     import cadqn_sb3
 
     assert cadqn_sb3.zoo_config().read_text() == (ROOT / "zoo_configs" / "dqn.yml").read_text()
-    with pytest.raises(FileNotFoundError, match=r"no zoo config 'ppo.yml'; shipped: \['dqn.yml'\]"):
+    with pytest.raises(FileNotFoundError, match=r"no zoo config 'ppo.yml'; shipped: \['dqn.yml', 'ppo_mask.yml'\]"):
         cadqn_sb3.zoo_config("ppo.yml")
