@@ -30,7 +30,7 @@ from cadqn_sb3.runtime.memory import FAIL_DETECT_TIME
 from cadqn_sb3.runtime.planner import Commands, Observation, Planner, PlannerSetup
 from cadqn_sb3.runtime.result import MissionResult
 from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, fence, pi_velocity, turn
-from cadqn_sb3.runtime.safety import SafetyLayer
+from cadqn_sb3.runtime.safety import SafetyLayer, pair_offsets
 from cadqn_sb3.runtime.search import sweep_path
 from cadqn_sb3.runtime.sensors import StillnessTracker, sense_neighbours, sense_targets
 from cadqn_sb3.runtime.trace import TraceRecorder, containment
@@ -105,6 +105,7 @@ class Mission:
         self._close = np.zeros((n, n), dtype=bool)
         self.collisions, self.min_separation = 0, math.inf
         self.close_onsets = np.zeros(n, dtype=np.int64)  # per robot: approaches closer than the safety distance
+        self._pairs = pair_offsets(self.robots.position)
         self._new_visits: list = []
         self._goal = self.robots.position.copy()
         self._start = self.robots.position.copy()
@@ -167,13 +168,13 @@ class Mission:
         lo, hi = self._region()
         velocity = self._velocity_commands(lo, hi)
         psi_d, command = command_heading(robots, velocity)
-        guarded = self.safety.guarded(robots.position) if self.safety is not None else None
+        guarded = self.safety.guarded(robots.position, self._pairs) if self.safety is not None else None
         if self.safety is not None:
             psi_d = self.safety.deflect(robots.position, psi_d, robots.alive & (command > 1e-6), lo, hi, cfg.v_max * cfg.dt, guarded)
         turn(robots, psi_d, cfg.motion)
         speed = drive_speed(robots, psi_d, command, cfg.motion)
         if self.safety is not None:
-            speed = self.safety.limit(robots.position, robots.heading, speed, guarded)
+            speed = self.safety.limit(robots.position, robots.heading, speed, guarded, robots.direction)
             robots.speed = speed
         speed = fence(robots, speed, *self._fence(), cfg.dt)
         self.distance += advance(robots, speed, cfg.motion)
@@ -246,9 +247,9 @@ class Mission:
         """Pairs of operational robots closer than the safety distance (each approach
         once; ``close_onsets`` counts them per robot) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
         counts them from the trace."""
-        pos, alive = self.robots.position, self.robots.alive
-        rel = pos[None, :, :] - pos[:, None, :]
-        d2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+        alive = self.robots.alive
+        self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
+        d2 = self._pairs[1].copy()
         d2[~(alive[:, None] & alive[None, :])] = np.inf
         np.fill_diagonal(d2, np.inf)
         if alive.sum() > 1:

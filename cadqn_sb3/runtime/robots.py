@@ -16,7 +16,7 @@ Integration is semi-implicit Euler (heading first, then position), so the displa
 of a step points along the new heading; the safety layer relies on that.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -51,13 +51,24 @@ class MotionLimits:
 class RobotStates:
     """Positions ``(N, 2)`` m, headings ``(N,)`` rad, speeds ``(N,)`` m/s, the PI
     integral of the position error ``(N, 2)`` m, and ``alive`` ``(N,)`` bool (a failed
-    robot stands still for the rest of the mission)."""
+    robot stands still for the rest of the mission). ``heading`` is replaced by each
+    turn, never edited in place (``direction`` is computed once per heading array)."""
 
     position: np.ndarray
     heading: np.ndarray
     speed: np.ndarray
     integral: np.ndarray
     alive: np.ndarray
+    _direction: tuple = field(default=(None, None), init=False, repr=False, compare=False)
+
+    @property
+    def direction(self) -> np.ndarray:
+        """``(N, 2)`` unit vectors along the headings."""
+        of, unit = self._direction
+        if of is not self.heading:
+            unit = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+            self._direction = (self.heading, unit)
+        return unit
 
     @classmethod
     def at(cls, position: np.ndarray, heading: np.ndarray) -> "RobotStates":
@@ -103,8 +114,7 @@ def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     """Speeds cut so that no step carries a robot further out of its box ``[lo, hi]``
     (``(N, 2)`` corners): a step that would cross an edge stops at it, and a robot already
     outside may only move back in along that axis. Stored in ``state.speed``."""
-    d = np.stack([np.cos(state.heading), np.sin(state.heading)], axis=1)
-    step = speed[:, None] * dt * d
+    step = speed[:, None] * dt * state.direction
     nxt = state.position + step
     # the largest share of the step that stays inside (or gets no further out) on each axis
     share = np.ones_like(step)
@@ -120,5 +130,5 @@ def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray,
 def advance(state: RobotStates, speed: np.ndarray, limits: MotionLimits) -> np.ndarray:
     """Move the robots ``speed * dt`` along their headings, in place; returns the step lengths."""
     step = speed * limits.dt
-    state.position += step[:, None] * np.stack([np.cos(state.heading), np.sin(state.heading)], axis=1)
+    state.position += step[:, None] * state.direction
     return step

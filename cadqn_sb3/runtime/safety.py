@@ -30,6 +30,12 @@ _OFFSETS = np.array([0.0] + [s * k * 2 * np.pi / N_DIRECTIONS for k in range(1, 
 ]
 
 
+def pair_offsets(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``rel[i, j] = p_j - p_i`` ``(N, N, 2)`` and the squared distances ``(N, N)``."""
+    rel = positions[None, :, :] - positions[:, None, :]
+    return rel, rel[..., 0] ** 2 + rel[..., 1] ** 2
+
+
 def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
     """Distance inside which a robot may not approach a neighbour, m."""
     return safety_distance + 2.0 * v_max * dt
@@ -43,11 +49,11 @@ class SafetyLayer:
     deflections: int = 0
     holds: int = 0
 
-    def guarded(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def guarded(self, positions: np.ndarray, pairs: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``rel[i, j] = p_j - p_i`` and the ``(N, N)`` pairs inside the guard distance
-        (computed once a step and handed to :meth:`deflect` and :meth:`limit`)."""
-        rel = positions[None, :, :] - positions[:, None, :]  # rel[i, j] = p_j - p_i
-        d2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+        (computed once a step and handed to :meth:`deflect` and :meth:`limit`);
+        ``pairs``: :func:`pair_offsets` of these positions, if already computed."""
+        rel, d2 = pairs if pairs is not None else pair_offsets(positions)
         near = d2 < self.guard**2
         np.fill_diagonal(near, False)
         return rel, near
@@ -78,11 +84,15 @@ class SafetyLayer:
         self.deflections += int(change.sum())
         return out
 
-    def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    def limit(
+        self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: tuple[np.ndarray, np.ndarray] | None = None,
+        direction: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Speeds with every robot held whose heading approaches a guarded neighbour
-        (``guarded``: :meth:`guarded` of these positions, if already computed)."""
+        (``guarded``: :meth:`guarded` of these positions, ``direction``: the unit
+        vectors of ``heading``, if already computed)."""
         rel, near = guarded if guarded is not None else self.guarded(positions)
-        h = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
         approach = (np.einsum("ijk,ik->ij", rel, h) > 0) & near
         hold = approach.any(axis=1) & (speed > 0)
         self.holds += int(hold.sum())
