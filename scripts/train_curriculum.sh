@@ -5,10 +5,15 @@
 # The conflict policies follow the paper's curriculum: 2 robots, then 3 continuing from
 # the best 2-robot model (-i), then a mixed stage that draws 2, 3 or 4 robots per episode
 # continuing from the best 3-robot model, so one policy serves every count (a last stage
-# of 4 robots only forgets 2 and 3). Hyperparameters: zoo_configs/dqn.yml.
+# of 4 robots only forgets 2 and 3). Hyperparameters: zoo_configs/dqn.yml (8 envs each).
+#
+# The three policies are independent chains (conflict_free; paper 2 -> 3 -> mixed;
+# extended 2 -> 3 -> mixed), run at the same time, each packaged as soon as it is trained;
+# each chain's output goes to $LOGS/<policy>.log (its tail is shown if it fails). The
+# training curves are copied to docs/figures/ too ($FIGURES).
 #
 #   LOGS=logs/curriculum SEED=0 bash scripts/train_curriculum.sh
-#   ONLY="conflict_extended" SEED=1 LOGS=logs/seed1 OUT=logs/seed1/pretrained bash scripts/train_curriculum.sh
+#   ONLY="conflict_extended" SEED=1 LOGS=logs/seed1 OUT=logs/seed1/pretrained FIGURES=logs/seed1/figures bash scripts/train_curriculum.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # One torch thread (also --num-threads 1 below, as the README's commands have it): the
@@ -22,7 +27,8 @@ SEED=${SEED:-0}
 CONFLICT=CADQN-Conflict-v0
 FREE=CADQN-ConflictFree-v0
 ONLY=${ONLY:-conflict_free conflict_paper conflict_extended}
-wants() { [[ " $ONLY " == *" $1 "* ]]; }
+OUT=${OUT:-cadqn_sb3/pretrained}
+FIGURES=${FIGURES:-docs/figures}
 
 zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $HP: extra --hyperparams
   local name=$1; shift
@@ -30,16 +36,25 @@ zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $H
   # shellcheck disable=SC2086  # HP is a space-separated list of key:value words
   "$PY" -m rl_zoo3.train --algo dqn --gym-packages cadqn_sb3 -conf zoo_configs/dqn.yml \
     --seed "$SEED" -f "$LOGS/$name" --tensorboard-log "$LOGS/tensorboard/$name" \
-    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 1 --num-threads 1 --log-interval 200 \
+    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 10 --num-threads 1 --log-interval 200 \
     "$@" ${HP:+--hyperparams $HP}
 }
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
-if wants conflict_free; then HP="" zoo conflict_free --env "$FREE"; fi
-for mode in paper extended; do
-  wants "conflict_$mode" || continue
+package() {  # package POLICY: cadqn_sb3/pretrained/POLICY from its runs
+  "$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out "$OUT" --seed "$SEED" \
+    --figures "$FIGURES" --only "$1"
+}
+
+free_chain() {
+  HP="" zoo conflict_free --env "$FREE"
+  package conflict_free
+}
+
+conflict_chain() {  # conflict_chain MODE: paper or extended
+  local mode=$1 returns="" continued
   # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
-  returns=""; if [ "$mode" = paper ]; then returns="replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"; fi
+  if [ "$mode" = paper ]; then returns="replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"; fi
   # a continued stage keeps the trained policy's greedy quality: light exploration only
   continued="exploration_initial_eps:0.2 exploration_fraction:0.1"
   HP="$returns" zoo "${mode}_2" --env "$CONFLICT" -n 40000 --env-kwargs n_robots:2 "obs_mode:'$mode'"
@@ -47,6 +62,28 @@ for mode in paper extended; do
     --env-kwargs n_robots:3 "obs_mode:'$mode'" -i "$(best "${mode}_2" "$CONFLICT")"
   HP="$returns $continued" zoo "${mode}_mixed" --env "$CONFLICT" -n 200000 \
     --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" -i "$(best "${mode}_3" "$CONFLICT")"
-done
+  package "conflict_$mode"
+}
 
-"$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out "${OUT:-cadqn_sb3/pretrained}" --seed "$SEED" --only $ONLY
+mkdir -p "$LOGS"
+declare -A jobs=()
+for policy in $ONLY; do
+  case $policy in
+    conflict_free) free_chain >"$LOGS/$policy.log" 2>&1 & ;;
+    conflict_paper) conflict_chain paper >"$LOGS/$policy.log" 2>&1 & ;;
+    conflict_extended) conflict_chain extended >"$LOGS/$policy.log" 2>&1 & ;;
+    *) echo "ONLY: unknown policy $policy (valid: conflict_free conflict_paper conflict_extended)" >&2; exit 2 ;;
+  esac
+  jobs[$policy]=$!
+done
+failed=0
+for policy in "${!jobs[@]}"; do
+  if wait "${jobs[$policy]}"; then
+    sed -n '/^conflict.*:$/,$p' "$LOGS/$policy.log"  # the packaged policy's evaluation table
+  else
+    echo "$policy failed; the end of $LOGS/$policy.log:" >&2
+    tail -n 30 "$LOGS/$policy.log" >&2
+    failed=1
+  fi
+done
+exit $failed

@@ -2,6 +2,10 @@
 # Values are SB3 DQN constructor kwargs verbatim. One entry per env serves every stage of
 # the conflict curriculum: scripts/train_curriculum.sh sets each stage's robots, budget and
 # starting model on the command line (see the CADQN-Conflict-v0 entry).
+# n_envs 8 with train_freq 1 and gradient_steps 2: one gradient step per 4 transitions, as
+# train_freq 4 with one env, but one batched forward pass per 8 transitions (SB3 counts
+# train_freq in steps of all envs; rl-zoo divides --eval-freq by n_envs). Measured speed:
+# docs/decisions.md "Training speed".
 # monitor_kwargs: the Monitor CSV records each episode's is_success (both envs put it in
 # the final info), so `python -m rl_zoo3.plots.plot_train ... -y success` has data.
 # Installed from a wheel, this file is cadqn_sb3/zoo_configs/dqn.yml inside the package
@@ -18,8 +22,9 @@ CADQN-ConflictFree-v0:
   batch_size: 64
   gamma: 0.9
   target_update_interval: 250
-  train_freq: 4
-  gradient_steps: 1
+  n_envs: 8
+  train_freq: 1
+  gradient_steps: 2
   exploration_fraction: 0.3
   exploration_final_eps: 0.05
   monitor_kwargs: "dict(info_keywords=('is_success',))"
@@ -53,8 +58,11 @@ CADQN-Conflict-v0:
   batch_size: 64
   gamma: 0.9
   target_update_interval: 500
-  train_freq: 4
-  gradient_steps: 1
+  n_envs: 8
+  train_freq: 1
+  gradient_steps: 2
+  # every env's self-play teammates in one forward pass of the live network
+  vec_env_wrapper: cadqn_sb3.training.SelfPlayVecEnv
   exploration_fraction: 0.3
   exploration_final_eps: 0.02
   monitor_kwargs: "dict(info_keywords=('is_success',))"

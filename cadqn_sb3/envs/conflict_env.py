@@ -96,12 +96,25 @@ class ConflictEnv(gym.Env):
         )
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.teammate_policy: TeammatePolicy | None = None
+        self._next_teammate_actions: np.ndarray | None = None
         self.game = self.games[self.robot_counts[0]]
         self.robot = 0
 
     def set_teammate_policy(self, policy: TeammatePolicy | None) -> None:
         """Drive the teammates with ``policy`` from the next step on (None: the solver's plan)."""
         self.teammate_policy = policy
+
+    def teammate_observations(self) -> dict[str, np.ndarray]:
+        """The teammates' observations now (one row per teammate, robot order without the
+        presented robot): what the teammate policy reads for the next step."""
+        others = [i for i in range(self.game.n_robots) if i != self.robot]
+        masks = NODE_MASK[[self.game.config[i] for i in others]]
+        return {"state": network_input(self.game.states()[others], masks, self.obs_mode), "action_mask": masks.astype(np.int8)}
+
+    def set_next_teammate_actions(self, actions: np.ndarray) -> None:
+        """The teammates' actions for the next step only, in place of the teammate policy
+        (how :class:`~cadqn_sb3.training.SelfPlayVecEnv` plays one forward pass for all envs)."""
+        self._next_teammate_actions = np.asarray(actions).reshape(self.game.n_robots - 1)
 
     def _observe(self, i: int) -> dict[str, np.ndarray]:
         return masked_observation(self.game.observe(i), NODE_MASK[self.game.config[i]], self.obs_mode)
@@ -119,6 +132,7 @@ class ConflictEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = check_options(options, ("instance", "robot"))
+        self._next_teammate_actions = None
         instance = options.get("instance")
         if instance is not None:
             check_instance(instance)
@@ -139,14 +153,13 @@ class ConflictEnv(gym.Env):
         return self._get_obs(), self._get_info()
 
     def _teammate_actions(self) -> np.ndarray:
-        others = [i for i in range(self.game.n_robots) if i != self.robot]
+        if self._next_teammate_actions is not None:
+            actions, self._next_teammate_actions = self._next_teammate_actions, None
+            return actions
         if self.teammate_policy is None:
             plan = optimal_joint_action(self.game.config, self.game.instance.goals)
-            return np.array([plan[i] for i in others])
-        states = self.game.states()[others]
-        masks = NODE_MASK[[self.game.config[i] for i in others]]
-        obs = {"state": network_input(states, masks, self.obs_mode), "action_mask": masks.astype(np.int8)}
-        return np.asarray(self.teammate_policy(obs)).reshape(len(others))
+            return np.array([plan[i] for i in range(self.game.n_robots) if i != self.robot])
+        return np.asarray(self.teammate_policy(self.teammate_observations())).reshape(self.game.n_robots - 1)
 
     def step(self, action):
         if not self.action_space.contains(action):

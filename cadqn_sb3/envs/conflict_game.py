@@ -1,5 +1,6 @@
 """The conflict game as a multi-agent (PettingZoo ``ParallelEnv``) core."""
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -111,6 +112,8 @@ class ConflictGame(ParallelEnv):
         self.instance: ConflictInstance | None = None
         self.config: tuple[int, ...] = ()
         self.steps = 0
+        self._goals: tuple[int, ...] = ()
+        self._target_key: tuple[tuple[int, int], ...] = ()
         self._states: np.ndarray | None = None  # every robot's 12 numbers, for this config
 
     def observation_space(self, agent: str) -> spaces.Box:
@@ -132,14 +135,15 @@ class ConflictGame(ParallelEnv):
         return self._targets
 
     def states(self) -> np.ndarray:
-        """``(n, 12)``: every robot's 12-number state (computed once per configuration)."""
+        """``(n, 12)``: every robot's 12-number state (read-only; computed once per
+        configuration and targets, in this process)."""
         if self._states is None:
-            self._states = conflict_states(self.positions, self._targets)
+            self._states = board_states(self.config, self._target_key)
         return self._states
 
     def observe(self, i: int) -> np.ndarray:
-        """The 12-number state of robot ``i``."""
-        return self.states()[i]
+        """The 12-number state of robot ``i`` (a fresh array)."""
+        return self.states()[i].copy()
 
     def action_mask(self, i: int) -> np.ndarray:
         """Available actions of robot ``i`` as bools (moves that stay on the board; STAY).
@@ -150,7 +154,7 @@ class ConflictGame(ParallelEnv):
 
     def _get_obs(self) -> dict[str, np.ndarray]:
         states = self.states()
-        return {a: states[i] for i, a in enumerate(self.agents)}
+        return {a: states[i].copy() for i, a in enumerate(self.agents)}
 
     def _get_infos(self, collision: bool = False, solved: bool = False) -> dict[str, dict[str, Any]]:
         return {
@@ -185,7 +189,9 @@ class ConflictGame(ParallelEnv):
         """Start a game on ``instance`` (trusted: drawn by the generator or validated)."""
         self.instance = instance
         self._targets = np.array(instance.targets, dtype=np.int64)
+        self._target_key = tuple((int(x), int(y)) for x, y in instance.targets)
         self.config = tuple(instance.start)
+        self._goals = instance.goals
         self._states = None
         self.steps = 0
         self.agents = list(self.possible_agents)
@@ -202,7 +208,7 @@ class ConflictGame(ParallelEnv):
         self._states = None
         self.steps += 1
         collision = has_collision(before, self.config)
-        solved = not collision and self.config == self.instance.goals
+        solved = not collision and self.config == self._goals
         reward = COLLISION_REWARD if collision else SUCCESS_REWARD if solved else STEP_REWARD
         if collision or solved:
             self.agents = []
@@ -283,6 +289,14 @@ class ConflictGame(ParallelEnv):
     def close(self) -> None:
         pass
 
+
+@lru_cache(maxsize=1 << 16)
+def board_states(config: tuple[int, ...], targets: tuple[tuple[int, int], ...]) -> np.ndarray:
+    """Every robot's 12-number state, read-only ``(n, 12)``, for robots on board nodes
+    ``config`` with ``targets``: the env steps meet few distinct boards, so this is cached."""
+    states = conflict_states(CLOCKWISE[list(config)], np.array(targets, dtype=np.int64))
+    states.setflags(write=False)
+    return states
 
 
 def why_not_running(instance: ConflictInstance | None) -> str:

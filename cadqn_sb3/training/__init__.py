@@ -13,6 +13,7 @@ _EXPORTS = {
     "relabel_forbidden": "cadqn_sb3.training.replay_buffer",
     "LiveNetworkTeammates": "cadqn_sb3.training.self_play",
     "SelfPlayCallback": "cadqn_sb3.training.self_play",
+    "SelfPlayVecEnv": "cadqn_sb3.training.self_play_vec_env",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -50,8 +50,9 @@ def run_folder(logs: Path, stage: str, env_id: str) -> Path:
     return runs[-1]
 
 
-def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
-    """Write the folder of pretrained policy ``name`` and return it."""
+def package(name: str, logs: Path, out: Path, episodes: int, seed: int, figures: Path | None = None) -> Path:
+    """Write the folder of pretrained policy ``name`` and return it; with ``figures``, a
+    copy of its training curve goes there too, as ``training_curve_<name>.png``."""
     from cadqn_sb3.export import export_checkpoint
     from cadqn_sb3.training.curve import plot_curve
 
@@ -63,6 +64,9 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
     for f in ("config.yml", "args.yml"):
         write_bytes(dest / f, (runs[-1] / env_id / f).read_bytes())
     plot_curve([(s, r) for s, r in zip(stages, runs)], dest / "training_curve.png", f"{name}: {' -> '.join(stages)}")
+    if figures is not None:
+        figures.mkdir(parents=True, exist_ok=True)
+        write_bytes(figures / f"training_curve_{name}.png", (dest / "training_curve.png").read_bytes())
 
     args = ["evaluate", str(dest / "model.zip"), "--episodes", str(episodes), "--seed", str(seed)]
     table = io.StringIO()
@@ -329,6 +333,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=10_000, help="evaluation instances per robot count")
     parser.add_argument("--seed", type=int, default=0, help="the curriculum's seed (recorded), and the evaluation's")
     parser.add_argument("--only", choices=sorted(SHIPPED), nargs="+", help="package only these")
+    parser.add_argument("--figures", type=Path, help="also copy each training curve here (e.g. docs/figures)")
     parser.add_argument(
         "--refresh", action="store_true", help="only rewrite the model cards and the rl-zoo layout from the files in --out"
     )
@@ -338,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
             write_model_card(name, args.out)
             write_zoo_entry(name, args.out)
         else:
-            package(name, args.logs, args.out, args.episodes, args.seed)
+            package(name, args.logs, args.out, args.episodes, args.seed, args.figures)
     return 0
 
 

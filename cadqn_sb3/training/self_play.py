@@ -8,11 +8,19 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalC
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from stable_baselines3.dqn import DQN
 
+from cadqn_sb3.training.self_play_vec_env import SelfPlayVecEnv
+
 
 class LiveNetworkTeammates:
     """A teammate policy (see :data:`cadqn_sb3.envs.conflict_env.TeammatePolicy`) that
     reads the live online Q-network of ``model``: masked greedy, and — when ``explore``
-    is set — ε-greedy over the *available* actions with the model's current ε."""
+    is set — ε-greedy over the *available* actions with the model's current ε.
+
+    Calling it is :meth:`greedy` then :meth:`explored` on one batch;
+    :class:`~cadqn_sb3.training.SelfPlayVecEnv` calls :meth:`greedy` once for every env's
+    teammates and :meth:`explored` env by env, which draws the same random numbers in the
+    same order as calling it env by env.
+    """
 
     def __init__(self, model: DQN, explore: bool = True, seed: int | None = None):
         self.model = model
@@ -20,14 +28,23 @@ class LiveNetworkTeammates:
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return self.explored(self.greedy(obs), obs["action_mask"])
+
+    def greedy(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Masked greedy actions of a batch of observations: one forward pass."""
         q_net = self.model.policy.q_net
         with th.no_grad():
             tensors = {k: th.as_tensor(v, device=q_net.device) for k, v in obs.items()}
-            actions = q_net._predict(tensors).cpu().numpy()
-        if self.explore:
-            mask = obs["action_mask"].astype(bool)
-            for i in np.flatnonzero(self.rng.random(len(actions)) < self.model.exploration_rate):
-                actions[i] = self.rng.choice(np.flatnonzero(mask[i]))
+            return q_net._predict(tensors).cpu().numpy()
+
+    def explored(self, actions: np.ndarray, action_mask: np.ndarray) -> np.ndarray:
+        """``actions`` with each row replaced, with probability ε, by a uniformly drawn
+        available action (unchanged without exploration)."""
+        if not self.explore:
+            return actions
+        mask = np.asarray(action_mask).astype(bool)
+        for i in np.flatnonzero(self.rng.random(len(actions)) < self.model.exploration_rate):
+            actions[i] = self.rng.choice(np.flatnonzero(mask[i]))
         return actions
 
 
@@ -42,7 +59,9 @@ class SelfPlayCallback(BaseCallback):
     share the network instance, so this needs in-process envs (``DummyVecEnv``,
     rl-zoo's default): with subprocess envs (``--vec-env subproc``) it stops training
     before the first step with one line on stderr and ``SystemExit(2)``, as the live
-    network cannot be shared with another process.
+    network cannot be shared with another process. With ``n_envs`` > 1, a
+    :class:`~cadqn_sb3.training.SelfPlayVecEnv` around the envs (``vec_env_wrapper`` in
+    the YAML) gets the network too and plays all envs' teammates in one forward pass.
 
     :param explore: training teammates explore ε-greedily (over available actions) with
         the model's current ε, as the presented robot does.
@@ -73,8 +92,10 @@ class SelfPlayCallback(BaseCallback):
         """Set ``teammates`` in every env of ``env`` that has teammates; how many envs that was."""
         if not env.has_attr("set_teammate_policy"):
             return 0
+        wrappers = []
         base = env
         while isinstance(base, VecEnvWrapper):
+            wrappers.append(base)
             base = base.venv
         if not isinstance(base, DummyVecEnv):
             # a usage error of the command (rl-zoo's --vec-env), not a bug: one line, exit 2
@@ -85,6 +106,9 @@ class SelfPlayCallback(BaseCallback):
             )
             raise SystemExit(2)
         env.env_method("set_teammate_policy", teammates)
+        for wrapper in wrappers:
+            if isinstance(wrapper, SelfPlayVecEnv):  # plays every env's teammates in one batch
+                wrapper.set_teammate_policy(teammates)
         return env.num_envs
 
     def _on_step(self) -> bool:
