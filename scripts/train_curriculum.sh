@@ -36,7 +36,7 @@ zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $H
   # shellcheck disable=SC2086  # HP is a space-separated list of key:value words
   "$PY" -m rl_zoo3.train --algo dqn --gym-packages cadqn_sb3 -conf zoo_configs/dqn.yml \
     --seed "$SEED" -f "$LOGS/$name" --tensorboard-log "$LOGS/tensorboard/$name" \
-    --eval-freq 5000 --eval-episodes 300 --n-eval-envs 10 --num-threads 1 --log-interval 200 \
+    --eval-freq 5000 --eval-episodes 1000 --n-eval-envs 20 --num-threads 1 --log-interval 200 \
     "$@" ${HP:+--hyperparams $HP}
 }
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }

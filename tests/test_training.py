@@ -18,6 +18,7 @@ from cadqn_sb3.training import (
     LiveNetworkTeammates,
     MaskedDictReplayBuffer,
     SelfPlayCallback,
+    SelfPlayVecEnv,
     relabel_forbidden,
 )
 from cadqn_sb3.training.evaluation import SB3Actor, evaluate_conflict, evaluate_conflict_free, stay_actor
@@ -208,3 +209,53 @@ def test_self_play_gives_eval_envs_greedy_live_teammates():
     model.learn(30, callback=[SelfPlayCallback(), EvalCallback(eval_env, eval_freq=10, n_eval_episodes=2)])
     teammates = eval_env.envs[0].unwrapped.teammate_policy
     assert isinstance(teammates, LiveNetworkTeammates) and teammates.model is model and not teammates.explore
+
+
+def _self_play_trajectory(batched: bool, steps: int = 150) -> list:
+    """Configs of 4 seeded envs over ``steps`` steps with fixed presented actions, the
+    teammates on one fresh network at ε = 0.5, per env or batched (SelfPlayVecEnv)."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env("CADQN-Conflict-v0", n_envs=4, seed=5, env_kwargs={"n_robots": [2, 3, 4], "render_mode": None})
+    if batched:
+        venv = SelfPlayVecEnv(venv)
+    model = DQN(ConflictPolicy, venv, seed=0)
+    model.exploration_rate = 0.5
+    teammates = LiveNetworkTeammates(model, explore=True, seed=1)
+    venv.env_method("set_teammate_policy", teammates)
+    if batched:
+        venv.set_teammate_policy(teammates)
+    venv.reset()
+    rng = np.random.default_rng(2)
+    games = [env.unwrapped for env in venv.unwrapped.envs]
+    trajectory = []
+    for _ in range(steps):
+        _, rewards, dones, _ = venv.step(rng.integers(0, 5, size=4))
+        trajectory.append(([g.game.config for g in games], rewards.tolist(), dones.tolist()))
+    return trajectory
+
+
+def test_batched_teammates_play_what_each_env_plays_alone():
+    assert _self_play_trajectory(batched=True) == _self_play_trajectory(batched=False)
+
+
+def test_self_play_callback_hands_the_network_to_the_batching_wrapper():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = SelfPlayVecEnv(make_vec_env("CADQN-Conflict-v0", n_envs=3, env_kwargs={"n_robots": 3}))
+    model = DQN(ConflictPolicy, venv, learning_starts=0, train_freq=1, seed=0)
+    played = []
+    venv._play_teammates = lambda original=venv._play_teammates: played.append(1) or original()
+    model.learn(30, callback=SelfPlayCallback())
+    assert isinstance(venv.teammates, LiveNetworkTeammates) and venv.teammates.model is model
+    assert len(played) == 10  # one batched forward pass per step of the 3 envs
+
+
+def test_batching_wrapper_without_a_network_leaves_the_default_teammates():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = SelfPlayVecEnv(make_vec_env("CADQN-Conflict-v0", n_envs=2, seed=0))
+    venv.reset()
+    for _ in range(10):  # solver teammates, as in rl_zoo3.enjoy
+        venv.step(np.full(2, int(Action.STAY)))
+    assert venv.teammates is None

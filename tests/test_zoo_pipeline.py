@@ -32,12 +32,13 @@ def curriculum(tmp_path_factory):
     """The paper-mode curriculum as scripts/train_curriculum.sh runs it, 400 steps a stage:
     2 robots, 3 robots (-i), 2-4 robots (-i), in logs/curriculum/paper_{2,3,mixed}."""
     work = tmp_path_factory.mktemp("zoo")
-    common = ["--env", ENV, "-conf", CONF, "-n", "400", "--eval-freq", "200", "--eval-episodes", "10",
+    common = ["--env", ENV, "-conf", CONF, "-n", "400", "--eval-freq", "200", "--eval-episodes", "10", "--n-eval-envs", "2",
               "--seed", "3", "--hyperparams", "learning_starts:50", "replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"]
     previous = []
     for stage, robots in (("paper_2", "2"), ("paper_3", "3"), ("paper_mixed", "[2,3,4]")):
-        zoo("train", *common, "-f", f"logs/{stage}", "--tensorboard-log", "tb",
-            "--env-kwargs", f"n_robots:{robots}", "obs_mode:'paper'", *previous, cwd=work)
+        out = zoo("train", *common, "-f", f"logs/{stage}", "--tensorboard-log", "tb",
+                  "--env-kwargs", f"n_robots:{robots}", "obs_mode:'paper'", *previous, cwd=work)
+        (work / f"{stage}.out").write_text(out)
         previous = ["-i", str(work / "logs" / stage / "dqn" / f"{ENV}_1" / "best_model.zip")]
     return work
 
@@ -50,6 +51,14 @@ def test_zoo_train_writes_checkpoints_and_config(curriculum):
     run = run_dir(curriculum, "paper_2")
     assert (run / f"{ENV}.zip").exists() and (run / "best_model.zip").exists()
     assert "SelfPlayCallback" in (run / ENV / "config.yml").read_text()
+
+
+def test_zoo_trains_on_the_yamls_vectorised_envs_with_batched_self_play(curriculum):
+    config = yaml.load((run_dir(curriculum, "paper_2") / ENV / "config.yml").read_text(), Loader=yaml.UnsafeLoader)
+    n_envs = dict(config)["n_envs"]
+    assert n_envs > 1 and dict(config)["vec_env_wrapper"] == "cadqn_sb3.training.SelfPlayVecEnv"
+    assert f"self-play: {n_envs} training env(s)" in (curriculum / "paper_2.out").read_text()
+    assert len(list(run_dir(curriculum, "paper_2").glob("*.monitor.csv"))) == n_envs
 
 
 def test_zoo_train_logs_the_documented_tensorboard_tags(curriculum):
@@ -112,7 +121,7 @@ def test_cadqn_evaluate_bad_input_is_one_line(curriculum, args, words):
 def test_packaging_writes_every_shipped_file(curriculum):
     out = subprocess.run(
         [sys.executable, "-m", "cadqn_sb3.training.pretrained", "--logs", "logs", "--out", "pretrained",
-         "--only", "conflict_paper", "--episodes", "20"],
+         "--only", "conflict_paper", "--episodes", "20", "--figures", "figures"],
         cwd=curriculum, capture_output=True, text=True, timeout=600,
     )
     assert out.returncode == 0, out.stderr[-3000:]
@@ -120,6 +129,8 @@ def test_packaging_writes_every_shipped_file(curriculum):
     expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
                 "policy.json", "policy.npz", "policy.onnx", "provenance.json", "README.md"}
     assert expected <= {p.name for p in folder.iterdir()}
+    figure = curriculum / "figures" / "training_curve_conflict_paper.png"
+    assert figure.read_bytes() == (folder / "training_curve.png").read_bytes()
     assert "library_name: stable-baselines3" in (folder / "README.md").read_text()
     # the rl-zoo layout of the fresh package: enjoy loads it as it loads the shipped one
     zoo_run = curriculum / "pretrained" / "rl_zoo" / "dqn" / f"{ENV}_1"

@@ -55,12 +55,12 @@ CADQN-Conflict-v0:
   learning_rate: lin_1e-3
   buffer_size: 50000
   learning_starts: 1000
-  batch_size: 64
+  batch_size: 128
   gamma: 0.9
   target_update_interval: 500
   n_envs: 8
   train_freq: 1
-  gradient_steps: 2
+  gradient_steps: 1
   # every env's self-play teammates in one forward pass of the live network
   vec_env_wrapper: cadqn_sb3.training.SelfPlayVecEnv
   exploration_fraction: 0.3

@@ -148,8 +148,6 @@ class ConflictEnv(gym.Env):
         if robot is not None and (isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or not 0 <= robot < n):
             raise ValueError(f"options['robot'] must be an integer in 0..{n - 1} (the robot presented) or None, got {robot!r}")
         self.robot = int(self.np_random.integers(n)) if robot is None else int(robot)
-        if self.render_mode is not None:
-            self.render()
         return self._get_obs(), self._get_info()
 
     def _teammate_actions(self) -> np.ndarray:
@@ -169,8 +167,6 @@ class ConflictEnv(gym.Env):
         joint = list(self._teammate_actions())
         joint.insert(self.robot, int(action))
         reward, collision, solved = self.game.advance(tuple(int(a) for a in joint))
-        if self.render_mode is not None:
-            self.render()
         return self._get_obs(), reward, collision or solved, False, self._get_info(collision, solved)
 
     def render(self):

@@ -162,8 +162,6 @@ class ConflictFreeEnv(gym.Env):
                 if self.shortest_path() is not None:
                     break
         self._needs_reset = None
-        if self.render_mode is not None:
-            self.render()
         return self._get_obs(), self._get_info()
 
     def _set_instance(self, options: dict) -> None:
@@ -193,8 +191,6 @@ class ConflictFreeEnv(gym.Env):
         reward = TARGET_REWARD if reached else STEP_REWARD
         if reached:
             self._needs_reset = "the episode is over (the robot reached its target): call reset() before step()"
-        if self.render_mode is not None:
-            self.render()
         return self._get_obs(), reward, reached, False, self._get_info()
 
     def render(self):

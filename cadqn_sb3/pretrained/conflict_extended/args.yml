@@ -16,7 +16,7 @@
   - - eval_env_kwargs
     - null
   - - eval_episodes
-    - 300
+    - 1000
   - - eval_freq
     - 5000
   - - gym_packages
@@ -27,11 +27,11 @@
   - - log_folder
     - logs/curriculum/extended_mixed
   - - log_interval
-    - -1
+    - 200
   - - max_total_trials
     - null
   - - n_eval_envs
-    - 1
+    - 20
   - - n_evaluations
     - null
   - - n_jobs
@@ -45,7 +45,7 @@
   - - no_optim_plots
     - false
   - - num_threads
-    - -1
+    - 1
   - - optimization_log_path
     - null
   - - optimize_hyperparameters

@@ -12,11 +12,15 @@
   - - gamma
     - 0.9
   - - gradient_steps
-    - 1
+    - 2
   - - learning_rate
     - 0.001
   - - learning_starts
     - 500
+  - - monitor_kwargs
+    - dict(info_keywords=('is_success',))
+  - - n_envs
+    - 8
   - - n_timesteps
     - 30000.0
   - - policy
@@ -28,4 +32,4 @@
   - - target_update_interval
     - 250
   - - train_freq
-    - 4
+    - 1
