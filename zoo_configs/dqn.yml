@@ -2,10 +2,11 @@
 # Values are SB3 DQN constructor kwargs verbatim. One entry per env serves every stage of
 # the conflict curriculum: scripts/train_curriculum.sh sets each stage's robots, budget and
 # starting model on the command line (see the CADQN-Conflict-v0 entry).
-# n_envs 8 with train_freq 1 and gradient_steps 2: one gradient step per 4 transitions, as
-# train_freq 4 with one env, but one batched forward pass per 8 transitions (SB3 counts
-# train_freq in steps of all envs; rl-zoo divides --eval-freq by n_envs). Measured speed:
-# docs/decisions.md "Training speed".
+# n_envs 8: one batched forward pass per 8 transitions (SB3 counts train_freq in steps of
+# all envs; rl-zoo divides --eval-freq by n_envs). Conflict-free: train_freq 1 and
+# gradient_steps 2, one gradient step per 4 transitions as train_freq 4 with one env.
+# Conflict: batch 128 at one gradient step per 8 transitions (as many samples per
+# transition, half the gradient steps). Measured: docs/decisions.md "Training speed".
 # monitor_kwargs: the Monitor CSV records each episode's is_success (both envs put it in
 # the final info), so `python -m rl_zoo3.plots.plot_train ... -y success` has data.
 # Installed from a wheel, this file is cadqn_sb3/zoo_configs/dqn.yml inside the package
