@@ -82,7 +82,7 @@ def test_record_video_through_the_documented_import_route_writes_a_video(free_ru
 
 
 def test_the_monitor_csv_records_is_success(free_run):
-    (monitor,) = (free_run / "logs" / "dqn" / f"{FREE}_1").glob("*.monitor.csv")
+    monitor = sorted((free_run / "logs" / "dqn" / f"{FREE}_1").glob("*.monitor.csv"))[0]  # one per env
     lines = monitor.read_text().splitlines()
     assert lines[1] == "r,l,t,is_success" and len(lines) > 12
     assert {line.split(",")[3] for line in lines[2:]} <= {"True", "False"}
