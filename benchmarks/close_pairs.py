@@ -56,7 +56,7 @@ def chosen_cell(plan: dict, goal: np.ndarray, relative: bool, hale: np.ndarray) 
     """The cell of the action a robot's command came from (None: a target point that
     matches no action)."""
     point = goal + hale if relative else goal
-    for a in np.flatnonzero(plan["mask"])[::-1]:  # STAY last in MOVES, checked first: ties go to it
+    for a in np.flatnonzero(plan["allowed"])[::-1]:  # STAY last in MOVES, checked first: ties go to it
         dest, on_target = plan["destinations"][a]
         if on_target != (not relative):
             continue

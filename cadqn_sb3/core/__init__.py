@@ -15,6 +15,7 @@ from cadqn_sb3.core.encoding import (
     conflict_states,
     sign,
 )
+from cadqn_sb3.core.goals import distinct_targets
 from cadqn_sb3.core.masks import move_mask
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "conflict_free_state",
     "conflict_state",
     "conflict_states",
+    "distinct_targets",
     "has_collision",
     "move_mask",
     "sign",

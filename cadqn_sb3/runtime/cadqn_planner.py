@@ -17,8 +17,10 @@ For each operational robot:
 3. **goal node**: the node of its target, or the search rule's node
    (:mod:`~cadqn_sb3.runtime.search`).
 4. **Scenario-Identifier** (Algorithm 1) -> conflict (the 12-number state on the 2x2
-   board) or conflict-free (the 2-number state, masked nodes).
-5. **right of way** (the masks): a move may not end within ``CLEARANCE`` (safety
+   board) or conflict-free (the 2-number state, masked nodes). On a board, goal nodes
+   two robots would share are made distinct (:func:`~cadqn_sb3.core.distinct_targets`),
+   as in every instance of the conflict game.
+5. **right of way**: a move may not end within ``CLEARANCE`` (safety
    distance + ``CLEARANCE_MARGIN``) of a sensed neighbour or of its node, nor of any node
    that a neighbour of higher priority could step to. Priority is the id order rotated
    by one every tick (all robots count the ticks alike), so no robot is held back for
@@ -30,8 +32,11 @@ For each operational robot:
    paper's mechanism; a robot may then step into a node a mate leaves in the same step).
    With ``"all"`` it gives way to board mates too.
 6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
-   another; the chosen node is the robot's goal for the next tick (a lattice node as an
-   offset from the HALE, so it moves with the swarm; a target node in the world).
+   another, each with the mask of its game (what it was trained on: the board's moves;
+   the grid's moves less the masked nodes); a move the right of way forbids becomes
+   STAY (it only holds a robot back, it never changes what a policy reads). The chosen
+   node is the robot's goal for the next tick (a lattice node as an offset from the
+   HALE, so it moves with the swarm; a target node in the world).
 
 What a robot believes about a neighbour's goal (the conflict state and the right of way
 need it): the target its own allocation gave that neighbour, else the same search step
@@ -40,7 +45,7 @@ it takes itself (the swarm searches together).
 
 import numpy as np
 
-from cadqn_sb3.core import MOVES, N_ACTIONS, conflict_free_state, conflict_state, move_mask
+from cadqn_sb3.core import MOVES, N_ACTIONS, conflict_free_state, conflict_state, distinct_targets, move_mask
 from cadqn_sb3.runtime.allocation import allocate
 from cadqn_sb3.runtime.context_grid import Lattice, assign_nodes, build_lattice, deformed_positions
 from cadqn_sb3.runtime.memory import Beliefs
@@ -131,10 +136,12 @@ class CadqnPlanner:
                 continue
             states = np.stack([plans[k]["state"] for k in ks]).astype(np.float32)
             masks = np.stack([plans[k]["mask"] for k in ks])
-            actions = np.asarray(policy.act(states, masks), dtype=np.int64)
+            actions = np.array(policy.act(states, masks), dtype=np.int64)  # a copy: the right of way edits it
+            rows = np.arange(len(ks))
+            if not masks[rows, actions].all():
+                raise ValueError(f"the {'conflict' if conflict else 'conflict-free'} policy chose a masked action {actions[~masks[rows, actions]][0]}")
+            actions[~np.stack([plans[k]["allowed"] for k in ks])[rows, actions]] = _STAY  # the right of way holds it back
             for k, a in zip(ks, actions):
-                if not masks[ks.index(k)][a]:
-                    raise ValueError(f"the {'conflict' if conflict else 'conflict-free'} policy chose a masked action {a}")
                 point, on_target = plans[k]["destinations"][a]
                 offsets[k] = point if on_target else point - obs.hale
                 relative[k] = not on_target
@@ -200,6 +207,7 @@ class CadqnPlanner:
             board = [r for r in nb_ids if ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
             pos = np.array([own] + [cells[r] for r in board])
             tgt = np.array([goal] + [goal_of(r) for r in board])
+            tgt = distinct_targets(pos, tgt, (ox, oy), np.array([k] + board))
             state = conflict_state(0, pos, tgt, (ox, oy))
             mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
         else:
@@ -211,9 +219,9 @@ class CadqnPlanner:
             if g >= 0:
                 destinations[a] = (positions[g], bool(on_target[g]))
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in board]
-        mask &= self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
+        allowed = mask & self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
         return {
-            "conflict": verdict.conflict, "state": state, "mask": mask, "destinations": destinations,
+            "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
         }
 

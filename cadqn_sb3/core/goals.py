@@ -1,0 +1,43 @@
+"""Distinct goal nodes on the 2x2 conflict board.
+
+The conflict game gives every robot a distinct *goal node*, the board node nearest its
+target (the coordinate-wise clip onto the board), and samples only such instances. A
+robot in a mission infers its board mates' targets (the search step it takes itself,
+the target its own allocation gives them), so two robots on a board may get one goal
+node -- an instance the policy never saw, on which its joint moves collide.
+:func:`distinct_targets` makes the goal nodes distinct by one rule that every robot on
+the board applies alike to the same picture.
+"""
+
+import numpy as np
+
+from cadqn_sb3.core.encoding import CLOCKWISE
+
+
+def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``(n, 2)`` targets whose goal nodes on the board at ``origin`` are distinct.
+
+    A goal node only one robot has stays its; of the robots sharing one, the nearest to
+    it (L1, then the lower id) keeps it -- a robot already on it keeps it -- and each
+    other, in the same order, gets the free board node nearest its target (Euclidean,
+    then nearest the robot, then clockwise order) as its target instead.
+
+    :param positions: ``(n, 2)`` node coordinates of the robots on the board.
+    :param targets: ``(n, 2)`` their targets' coordinates (may lie off the board).
+    :param ids: ``(n,)`` robot ids, the tie-break.
+    """
+    positions, targets = np.asarray(positions), np.asarray(targets)
+    o = np.asarray(origin)
+    goals = [(int(x), int(y)) for x, y in np.clip(targets, o, o + 1)]
+    taken = {g for g in goals if goals.count(g) == 1}
+    shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
+    shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r, 0])) + abs(goals[r][1] - int(positions[r, 1])), int(ids[r])))
+    board = [(int(o[0] + dx), int(o[1] + dy)) for dx, dy in CLOCKWISE]
+    out = targets.copy()
+    for r in shared:
+        if goals[r] in taken:
+            free = [b for b in board if b not in taken]
+            goals[r] = min(free, key=lambda b: (float(np.hypot(*(targets[r] - b))), int(np.abs(positions[r] - b).sum()), board.index(b)))
+            out[r] = goals[r]
+        taken.add(goals[r])
+    return out

@@ -1,0 +1,53 @@
+"""The CA-DQN planner's right of way: the policies read the masks of the games they
+were trained on, and the right of way only holds a robot back (STAY), never changes
+what a policy reads."""
+
+from dataclasses import replace
+
+import numpy as np
+
+from cadqn_sb3.core import Action, move_mask
+from cadqn_sb3.runtime import CadqnPlanner, Mission, MissionConfig, PolicyPair
+from test_runtime_doubles import GreedyPolicy
+
+CFG = MissionConfig(n_robots=10, n_targets=6, area=(60.0, 60.0), time_limit=30.0, safety=False)
+
+
+class Reckless(GreedyPolicy):
+    """Always the first move its mask allows (STAY last), remembering the masks and
+    actions of its last call: it often picks what the right of way forbids."""
+
+    def act(self, states, masks):
+        self.masks, self.actions = np.array(masks), np.argmax(masks, axis=1)
+        return self.actions
+
+
+def test_the_policies_read_the_games_masks_and_the_right_of_way_only_holds_back():
+    for way in ("off-board", "all"):
+        pair = PolicyPair(Reckless("conflict"), Reckless("conflict_free"))
+        planner = CadqnPlanner(pair)
+        mission = Mission(replace(CFG, right_of_way=way), planner)
+        mission.reset(seed=3)
+        held = boards = 0
+        while not mission.done:
+            if mission.decision_due:
+                obs = mission.observe()
+                commands = planner.decide(obs)
+                mission.command(commands)
+                for conflict, policy in ((True, pair.conflict), (False, pair.conflict_free)):
+                    ks = [k for k, p in planner.last_plans.items() if p is not None and p["conflict"] == conflict]
+                    for row, k in enumerate(ks):
+                        plan, a = planner.last_plans[k], int(policy.actions[row])
+                        assert np.array_equal(policy.masks[row], plan["mask"])
+                        assert not (plan["allowed"] & ~plan["mask"]).any()
+                        if conflict:
+                            corner = (plan["own"][0] - plan["origin"][0], plan["own"][1] - plan["origin"][1])
+                            assert np.array_equal(plan["mask"], move_mask(corner, 2, 2))
+                            boards += 1
+                        done = a if plan["allowed"][a] else int(Action.STAY)
+                        held += done != a
+                        point, on_target = plan["destinations"][done]
+                        expected = point if on_target else point - obs.hale
+                        assert np.allclose(commands.goal[k], expected) and commands.relative[k] == (not on_target)
+            mission.advance()
+        assert boards > 0 and held > 0
