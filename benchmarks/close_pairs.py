@@ -41,6 +41,7 @@ import numpy as np
 
 from cadqn_sb3.core import MOVES
 from cadqn_sb3.runtime import CadqnPlanner, Mission, MissionConfig
+from cadqn_sb3.runtime.config import RIGHT_OF_WAY
 from cadqn_sb3.runtime.context_grid import build_lattice
 from cadqn_sb3.runtime.policies import load_policy_pair
 
@@ -143,7 +144,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=10, help="missions per swarm size (seeds 0..N-1)")
     p.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes")
-    p.add_argument("--right-of-way", default=BASE.right_of_way, choices=("off-board", "all"))
+    p.add_argument("--right-of-way", default=BASE.right_of_way, choices=RIGHT_OF_WAY)
     p.add_argument("--json", type=Path, default=None, help="write every onset here")
     a = p.parse_args()
     policies = load_policy_pair()

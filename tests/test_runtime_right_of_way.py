@@ -23,7 +23,7 @@ class Reckless(GreedyPolicy):
 
 
 def test_the_policies_read_the_games_masks_and_the_right_of_way_only_holds_back():
-    for way in ("off-board", "all"):
+    for way in ("off-board", "mutual", "all"):
         pair = PolicyPair(Reckless("conflict"), Reckless("conflict_free"))
         planner = CadqnPlanner(pair)
         mission = Mission(replace(CFG, right_of_way=way), planner)

@@ -69,7 +69,7 @@ MISSION_OPTIONS = (
     ("--search", "search", {"choices": SEARCH_RULES}, "search rule: coverage sweep, or the paper's spread-from-neighbours"),
     ("--search-speed", "search_speed", {"type": float}, "pace at which the searching swarm advances along the coverage sweep, m/s"),
     ("--planner", "planner", {"choices": tuple(PLANNER_FACTORIES)}, "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots broadcast messages)"),
-    ("--right-of-way", "right_of_way", {"choices": RIGHT_OF_WAY}, "whom a CA-DQN robot gives way to: off-board neighbours only (board mates left to the conflict policy, the paper's mechanism), or all sensed neighbours (fewer close approaches; crowded swarms stall)"),
+    ("--right-of-way", "right_of_way", {"choices": RIGHT_OF_WAY}, "whom a CA-DQN robot gives way to: off-board neighbours only (board mates left to the conflict policy, the paper's mechanism); mutual: also board mates it does not picture on the same board; or all sensed neighbours (fewest close approaches; slower)"),
     ("--safety", "safety", {"type": _on_off, "metavar": "on|off"}, "geometric safety layer, a deployment last resort the paper does not have; off, the collisions counted are the planner's own (default: on)"),
     ("--comm-range", "comm_range", {"type": float}, "broadcast range of the coalition planner's messages, m (default: unlimited)"),
     ("--comm-loss", "comm_loss", {"type": float}, "probability a coalition broadcast is lost for one receiver, 0..<1"),

@@ -30,6 +30,8 @@ For each operational robot:
    With ``right_of_way="off-board"`` (the default) the robot's board mates are left out
    of this rule: on a conflict board the conflict policy alone resolves the moves (the
    paper's mechanism; a robot may then step into a node a mate leaves in the same step).
+   With ``"mutual"`` it leaves to the policy only the mates it pictures on the same
+   board (their SI verdict, rebuilt from what it senses), and gives way to the others.
    With ``"all"`` it gives way to board mates too.
 6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
    another, each with the mask of its game (what it was trained on: the board's moves;
@@ -51,7 +53,7 @@ from cadqn_sb3.runtime.context_grid import Lattice, assign_nodes, build_lattice,
 from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
-from cadqn_sb3.runtime.scenario import identify
+from cadqn_sb3.runtime.scenario import Scenario, identify
 from cadqn_sb3.runtime.search import SearchGoals, Sweep, spread_node, step_toward
 
 #: The HALE passes a sweep point when it comes this close, m.
@@ -196,18 +198,26 @@ class CadqnPlanner:
                 return spread_node(cell, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
             return step_toward(cells[r], obs.hale, goal_xy, cfg.grid_size)
 
+        def verdict_of(r: int) -> Scenario:
+            """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
+            robots this one senses that lie within ``r``'s local range)."""
+            others = [xy(node_of_target[j]) for j in targets.tolist() if j != choice.get(r) and node_of_target[j] >= 0]
+            seen = [cells[q] for q in sorted(ids) if q != r and np.hypot(*(obs.robots[q] - obs.robots[r])) <= cfg.r_local]
+            return identify(cells[r], goal_of(r), others, seen, exists)
+
         goal = goal_of(k)
-        others = [xy(node_of_target[j]) for j in targets.tolist() if j != choice.get(k) and node_of_target[j] >= 0]
         nb_cells = [cells[i] for i in nb_ids]
         exists = lambda node: lattice.node(*node) >= 0  # noqa: E731
-        verdict = identify(own, goal, others, nb_cells, exists)
-        board = []
+        verdict = verdict_of(k)
+        board, mutual = [], []
         if verdict.conflict:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
             pos = np.array([own] + [cells[r] for r in board])
             tgt = np.array([goal] + [goal_of(r) for r in board])
             tgt = distinct_targets(pos, tgt, (ox, oy), np.array([k] + board))
+            # the mates left to the policy ("mutual": only those it pictures on this board)
+            mutual = [r for r in board if cfg.right_of_way != "mutual" or ((v := verdict_of(r)).conflict and v.origin == verdict.origin)]
             state = conflict_state(0, pos, tgt, (ox, oy))
             mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
         else:
@@ -218,7 +228,7 @@ class CadqnPlanner:
             g = lattice.node(own[0] + int(MOVES[a, 0]), own[1] + int(MOVES[a, 1]))
             if g >= 0:
                 destinations[a] = (positions[g], bool(on_target[g]))
-        yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in board]
+        yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
         allowed = mask & self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,

@@ -15,7 +15,7 @@ from cadqn_sb3.runtime.world import LAYOUTS
 #: that could step onto one node are at most 2 d apart and must sense each other.
 SENSING_MARGIN = 1.0
 #: Whom a CA-DQN robot gives way to: every sensed neighbour, or those off its board.
-RIGHT_OF_WAY = ("off-board", "all")
+RIGHT_OF_WAY = ("off-board", "mutual", "all")
 
 
 @dataclass(frozen=True)
@@ -63,8 +63,9 @@ class MissionConfig:
         maps it to a planner; the runtime does not read it).
     :param right_of_way: whom a robot gives way to (:mod:`~cadqn_sb3.runtime.cadqn_planner`):
         ``off-board`` neighbours only (board mates are left to the conflict policy, the
-        paper's mechanism; the default), or ``all`` sensed neighbours (fewer close
-        approaches, but crowded swarms stall).
+        paper's mechanism; the default); ``mutual``: also board mates it does not picture
+        on the same board (their SI verdict as it reconstructs it); or ``all`` sensed
+        neighbours (fewest close approaches, but slower, and crowded swarms may stall).
     :param safety: run the geometric safety layer (a deployment last resort; the paper
         has none). Off, the collisions counted are the decision layer's own.
     :param comm_range: broadcast range of a communicating planner, m (None: unlimited).
