@@ -74,7 +74,8 @@ class CadqnPlanner:
     """The CA-DQN stack (see the module doc) behind the planner interface.
 
     After each decision ``last_plans`` holds every robot's plan of that tick (its own
-    and goal cells, SI verdict, board, state, mask), for inspection.
+    and goal cells, SI verdict, board, state, the mask its policy reads and
+    ``allowed``, what the right of way leaves of it), for inspection.
 
     :param policies: the conflict and conflict-free policies.
     """
