@@ -207,6 +207,7 @@ def test_observations_hold_the_robot_its_mask_and_one_state(seed, moves):
         for agent, vec in obs.items():
             assert env.observation_space(agent).contains(vec)
             np.testing.assert_array_equal(vec[f["action_mask"]], infos[agent]["action_mask"])
+            assert not np.any(infos[agent]["allowed"] & ~infos[agent]["action_mask"].astype(bool))
             assert vec[f["action_mask"]][Action.STAY] == 1
             assert vec[f["grid_own"]].sum() in (0, 1)
             conflict = vec[f["conflict"]][0] == 1

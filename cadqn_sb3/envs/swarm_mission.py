@@ -73,10 +73,11 @@ class SwarmMission(ParallelEnv):
     ## Action Space
 
     ``Discrete(5)`` per agent: 0 LEFT, 1 UP, 2 RIGHT, 3 DOWN, 4 STAY, on the robot's own
-    grid. ``infos[agent]["action_mask"]`` (int8) is the CA-DQN mask: moves that stay on
-    the board (conflict) or grid (conflict-free), avoid masked nodes, and keep the
-    right-of-way rule. A masked move, if played, is a STAY (as in the conflict game); an
-    action outside ``Discrete(5)`` is a ``ValueError``.
+    grid. ``infos[agent]["action_mask"]`` (int8) is the mask a CA-DQN policy reads: moves
+    that stay on the board (conflict) or on the grid and off masked nodes
+    (conflict-free). A masked move, if played, is a STAY (as in the conflict game); so is
+    a move the robot's right-of-way rule forbids this decision (``infos[agent]["allowed"]``,
+    as in ``cadqn mission``); an action outside ``Discrete(5)`` is a ``ValueError``.
 
     ## Observation Space
 
@@ -225,16 +226,23 @@ class SwarmMission(ParallelEnv):
         for a in agents:
             k = self.possible_agents.index(a)
             plan = self._plans.get(k) if not self.mission.done else None
-            out[a] = {"action_mask": self._mask(plan).astype(np.int8), "conflict": bool(plan and plan["conflict"]), "time": self.mission.time}
+            out[a] = {
+                "action_mask": self._mask(plan).astype(np.int8),
+                "allowed": self._mask(plan, "allowed").astype(np.int8),
+                "conflict": bool(plan and plan["conflict"]),
+                "time": self.mission.time,
+            }
         return out
 
     @staticmethod
-    def _mask(plan: dict | None) -> np.ndarray:
+    def _mask(plan: dict | None, key: str = "mask") -> np.ndarray:
+        """The plan's ``mask`` (what the policy reads) or ``allowed`` (what the right of
+        way leaves of it); only STAY without a plan."""
         if plan is None:
             mask = np.zeros(N_ACTIONS, dtype=bool)
             mask[Action.STAY] = True
             return mask
-        return np.asarray(plan["mask"], dtype=bool)
+        return np.asarray(plan[key], dtype=bool)
 
     def observe_robot(self, k: int) -> np.ndarray:
         """Robot ``k``'s observation of the current decision (see the class doc)."""

@@ -17,8 +17,10 @@ For each operational robot:
 3. **goal node**: the node of its target, or the search rule's node
    (:mod:`~cadqn_sb3.runtime.search`).
 4. **Scenario-Identifier** (Algorithm 1) -> conflict (the 12-number state on the 2x2
-   board) or conflict-free (the 2-number state, masked nodes).
-5. **right of way** (the masks): a move may not end within ``CLEARANCE`` (safety
+   board) or conflict-free (the 2-number state, masked nodes). On a board, goal nodes
+   two robots would share are made distinct (:func:`~cadqn_sb3.core.distinct_targets`),
+   as in every instance of the conflict game.
+5. **right of way**: a move may not end within ``CLEARANCE`` (safety
    distance + ``CLEARANCE_MARGIN``) of a sensed neighbour or of its node, nor of any node
    that a neighbour of higher priority could step to. Priority is the id order rotated
    by one every tick (all robots count the ticks alike), so no robot is held back for
@@ -28,10 +30,15 @@ For each operational robot:
    With ``right_of_way="off-board"`` (the default) the robot's board mates are left out
    of this rule: on a conflict board the conflict policy alone resolves the moves (the
    paper's mechanism; a robot may then step into a node a mate leaves in the same step).
+   With ``"mutual"`` it leaves to the policy only the mates it pictures on the same
+   board (their SI verdict, rebuilt from what it senses), and gives way to the others.
    With ``"all"`` it gives way to board mates too.
 6. **policies**: all conflict states in one ``act`` call, all conflict-free states in
-   another; the chosen node is the robot's goal for the next tick (a lattice node as an
-   offset from the HALE, so it moves with the swarm; a target node in the world).
+   another, each with the mask of its game (what it was trained on: the board's moves;
+   the grid's moves less the masked nodes); a move the right of way forbids becomes
+   STAY (it only holds a robot back, it never changes what a policy reads). The chosen
+   node is the robot's goal for the next tick (a lattice node as an offset from the
+   HALE, so it moves with the swarm; a target node in the world).
 
 What a robot believes about a neighbour's goal (the conflict state and the right of way
 need it): the target its own allocation gave that neighbour, else the same search step
@@ -47,6 +54,7 @@ from cadqn_sb3.core import (
     N_ACTIONS,
     conflict_free_state,
     conflict_state,
+    distinct_targets,
     move_mask,
 )
 from cadqn_sb3.runtime.allocation import allocate
@@ -59,7 +67,7 @@ from cadqn_sb3.runtime.context_grid import (
 from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
-from cadqn_sb3.runtime.scenario import identify
+from cadqn_sb3.runtime.scenario import Scenario, identify
 from cadqn_sb3.runtime.search import SearchGoals, Sweep, spread_node, step_toward
 
 #: The HALE passes a sweep point when it comes this close, m.
@@ -80,7 +88,8 @@ class CadqnPlanner:
     """The CA-DQN stack (see the module doc) behind the planner interface.
 
     After each decision ``last_plans`` holds every robot's plan of that tick (its own
-    and goal cells, SI verdict, board, state, mask), for inspection.
+    and goal cells, SI verdict, board, state, the mask its policy reads and
+    ``allowed``, what the right of way leaves of it), for inspection.
 
     :param policies: the conflict and conflict-free policies (None: a planner that
         only plans, for an environment whose agents choose the moves).
@@ -159,7 +168,8 @@ class CadqnPlanner:
     def commands(self, obs: Observation, plans: dict[int, dict | None], actions: dict[int, int]) -> Commands:
         """The commands for the robots' moves: the node each move leads to (a lattice
         node as an offset from the HALE, a target node in the world). A robot without a
-        plan or a move holds its place in the swarm; a masked move is a STAY."""
+        plan or a move holds its place in the swarm; a masked move, or one the right of
+        way forbids (``allowed``), is a STAY."""
         n = self.cfg.n_robots
         offsets = obs.robots - obs.hale
         relative = np.ones(n, dtype=bool)
@@ -167,7 +177,7 @@ class CadqnPlanner:
             plan = plans.get(k)
             if plan is None:
                 continue
-            point, on_target = plan["destinations"][a if plan["mask"][a] else _STAY]
+            point, on_target = plan["destinations"][a if plan["allowed"][a] else _STAY]
             offsets[k] = point if on_target else point - obs.hale
             relative[k] = not on_target
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
@@ -218,17 +228,26 @@ class CadqnPlanner:
                 return spread_node(cell, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
             return step_toward(cells[r], obs.hale, goal_xy, cfg.grid_size)
 
+        def verdict_of(r: int) -> Scenario:
+            """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
+            robots this one senses that lie within ``r``'s local range)."""
+            others = [xy(node_of_target[j]) for j in targets.tolist() if j != choice.get(r) and node_of_target[j] >= 0]
+            seen = [cells[q] for q in sorted(ids) if q != r and np.hypot(*(obs.robots[q] - obs.robots[r])) <= cfg.r_local]
+            return identify(cells[r], goal_of(r), others, seen, exists)
+
         goal = goal_of(k)
-        others = [xy(node_of_target[j]) for j in targets.tolist() if j != choice.get(k) and node_of_target[j] >= 0]
         nb_cells = [cells[i] for i in nb_ids]
         exists = lambda node: lattice.node(*node) >= 0  # noqa: E731
-        verdict = identify(own, goal, others, nb_cells, exists)
-        board = []
+        verdict = verdict_of(k)
+        board, mutual = [], []
         if verdict.conflict:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
             pos = np.array([own] + [cells[r] for r in board])
             tgt = np.array([goal] + [goal_of(r) for r in board])
+            tgt = distinct_targets(pos, tgt, (ox, oy), np.array([k] + board))
+            # the mates left to the policy ("mutual": only those it pictures on this board)
+            mutual = [r for r in board if cfg.right_of_way != "mutual" or ((v := verdict_of(r)).conflict and v.origin == verdict.origin)]
             state = conflict_state(0, pos, tgt, (ox, oy))
             mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
         else:
@@ -239,10 +258,10 @@ class CadqnPlanner:
             g = lattice.node(own[0] + int(MOVES[a, 0]), own[1] + int(MOVES[a, 1]))
             if g >= 0:
                 destinations[a] = (positions[g], bool(on_target[g]))
-        yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in board]
-        mask &= self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
+        yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
+        allowed = mask & self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
         return {
-            "conflict": verdict.conflict, "state": state, "mask": mask, "destinations": destinations,
+            "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
             "neighbours": nb_cells, "targets": [(xy(g), int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
         }
