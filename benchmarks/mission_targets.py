@@ -24,7 +24,10 @@ BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radiu
 #: SPEC section 9's fault setting.
 FAULTS = {"noise": 3.0, "miss_prob": 0.3, "fail": ((0, 30.0),)}
 #: (planner, right of way, safety layer) rows.
-ROWS = (("cadqn", "off-board", False), ("cadqn", "all", False), ("cadqn", "off-board", True), ("cadqn", "all", True), ("coalition", "off-board", True))
+ROWS = (
+    ("cadqn", "off-board", False), ("cadqn", "mutual", False), ("cadqn", "all", False),
+    ("cadqn", "off-board", True), ("cadqn", "all", True), ("coalition", "off-board", True),
+)
 
 
 def one(args: tuple) -> dict:
