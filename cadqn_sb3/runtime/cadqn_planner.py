@@ -45,6 +45,8 @@ need it): the target its own allocation gave that neighbour, else the same searc
 it takes itself (the swarm searches together).
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from cadqn_sb3.core import (
@@ -60,6 +62,7 @@ from cadqn_sb3.core import (
 from cadqn_sb3.runtime.allocation import allocate
 from cadqn_sb3.runtime.context_grid import (
     Lattice,
+    assign_by_distance,
     assign_nodes,
     build_lattice,
     deformed_positions,
@@ -68,7 +71,8 @@ from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.scenario import Scenario, identify
-from cadqn_sb3.runtime.search import SearchGoals, Sweep, spread_node, step_toward
+from cadqn_sb3.runtime.search import SearchGoals, Sweep, search_heading, spread_node, step_along
+from cadqn_sb3.runtime.sensors import pairwise_distances
 
 #: The HALE passes a sweep point when it comes this close, m.
 SWEEP_PASS_RADIUS = 5.0
@@ -150,7 +154,8 @@ class CadqnPlanner:
         inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
         live = mem.known & (mem.need > 0)
         goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position)
-        plans = {int(k): self._plan(obs, k, lattice, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
+        sight = _Sight.of(obs, lattice, cfg.r_local)
+        plans = {int(k): self._plan(obs, k, sight, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -183,12 +188,13 @@ class CadqnPlanner:
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 
-    def _plan(self, obs: Observation, k: int, lattice: Lattice, failed: np.ndarray, targets: np.ndarray, goal_xy: np.ndarray) -> dict | None:
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: np.ndarray, targets: np.ndarray, goal_xy: np.ndarray) -> dict | None:
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
         destination of each action; None if no node is left for it."""
-        cfg, mem, cell = self.cfg, self.beliefs, lattice.cells
+        cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
+        cell = lattice.cell_list
         team = np.concatenate([[k], np.flatnonzero(obs.near[k])])
-        robot_node = assign_nodes(lattice, obs.robots[team], team)
+        robot_node = assign_by_distance(sight.robot_dist[team], team)
         if robot_node[0] < 0:
             return None
         held = np.zeros(len(cell), dtype=bool)
@@ -198,13 +204,14 @@ class CadqnPlanner:
         positions = deformed_positions(lattice, target_xy, target_node)
         on_target = np.zeros(len(cell), dtype=bool)
         on_target[target_node[target_node >= 0]] = True
-        xy = lambda g: (int(cell[g, 0]), int(cell[g, 1]))  # noqa: E731
         placed = robot_node >= 0
         ids = team[placed].tolist()
-        cells = {r: xy(g) for r, g in zip(ids, robot_node[placed])}
+        nodes = dict(zip(ids, robot_node[placed].tolist()))
+        cells = {r: cell[g] for r, g in nodes.items()}
         own = cells[k]
         nb_ids = ids[1:]
-        node_of_target = dict(zip(targets.tolist(), target_node.tolist()))
+        target_ids = targets.tolist()
+        node_of_target = dict(zip(target_ids, target_node.tolist()))
 
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
         choice: dict[int, int] = {}
@@ -219,25 +226,34 @@ class CadqnPlanner:
 
         def target_cell(j: int) -> tuple[int, int]:
             g = node_of_target[j]
-            return xy(g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets == j][0]).T))))
+            return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets == j][0]).T)))]
+
+        heading = search_heading(obs.hale, goal_xy)
+        goals: dict[int, tuple[int, int]] = {}
 
         def goal_of(r: int) -> tuple[int, int]:
-            if r in choice:
-                return target_cell(choice[r])
-            if cfg.search == "spread" and r == k:
-                return spread_node(cell, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
-            return step_toward(cells[r], obs.hale, goal_xy, cfg.grid_size)
+            if r not in goals:
+                if r in choice:
+                    goals[r] = target_cell(choice[r])
+                elif cfg.search == "spread" and r == k:
+                    goals[r] = spread_node(lattice.cells, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
+                else:
+                    goals[r] = cells[r] if heading is None else step_along(cells[r], heading, cfg.grid_size)
+            return goals[r]
+
+        in_order = sorted(ids)
 
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
             robots this one senses that lie within ``r``'s local range)."""
-            others = [xy(node_of_target[j]) for j in targets.tolist() if j != choice.get(r) and node_of_target[j] >= 0]
-            seen = [cells[q] for q in sorted(ids) if q != r and np.hypot(*(obs.robots[q] - obs.robots[r])) <= cfg.r_local]
+            others = [cell[node_of_target[j]] for j in target_ids if j != choice.get(r) and node_of_target[j] >= 0]
+            local = sight.local[r]
+            seen = [cells[q] for q in in_order if q != r and local[q]]
             return identify(cells[r], goal_of(r), others, seen, exists)
 
         goal = goal_of(k)
         nb_cells = [cells[i] for i in nb_ids]
-        exists = lambda node: lattice.node(*node) >= 0  # noqa: E731
+        exists = lattice.numbers.__contains__
         verdict = verdict_of(k)
         board, mutual = [], []
         if verdict.conflict:
@@ -253,31 +269,29 @@ class CadqnPlanner:
         else:
             state = conflict_free_state(own, goal)
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
-        destinations = [(positions[lattice.node(*own)], False)] * N_ACTIONS
-        for a in np.flatnonzero(mask):
-            g = lattice.node(own[0] + int(MOVES[a, 0]), own[1] + int(MOVES[a, 1]))
+        steps = lattice.steps[nodes[k]].tolist()
+        destinations = [(positions[nodes[k]], False)] * N_ACTIONS
+        for a in np.flatnonzero(mask).tolist():
+            g = steps[a]
             if g >= 0:
                 destinations[a] = (positions[g], bool(on_target[g]))
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
-        allowed = mask & self._right_of_way(obs, k, yield_to, cells, lattice, positions, destinations)
+        allowed = mask & self._right_of_way(obs, k, yield_to, nodes, lattice, positions, destinations)
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
-            "neighbours": nb_cells, "targets": [(xy(g), int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
+            "neighbours": nb_cells, "targets": [(cell[g], int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
         }
 
-    def _right_of_way(self, obs, k, nb_ids, cells, lattice, positions, destinations) -> np.ndarray:
+    def _right_of_way(self, obs, k, nb_ids, nodes, lattice, positions, destinations) -> np.ndarray:
         """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc)."""
         allowed = np.ones(N_ACTIONS, dtype=bool)
         if not nb_ids:
             return allowed
-        avoid = [obs.robots[nb_ids], lattice.positions[[lattice.node(*cells[r]) for r in nb_ids]]]
-        for r in nb_ids:
-            if self._rank(r) < self._rank(k):  # higher priority: keep clear of every node it can step to
-                here = cells[r]
-                reach = [lattice.node(here[0] + int(dx), here[1] + int(dy)) for dx, dy in MOVES[:4]]
-                avoid.append(positions[[g for g in reach if g >= 0]])
-        avoid = np.concatenate(avoid)
+        rank = self._rank(k)
+        # higher priority: keep clear of every node it can step to
+        reach = [g for r in nb_ids if self._rank(r) < rank for g in lattice.steps[nodes[r], :_STAY].tolist() if g >= 0]
+        avoid = np.concatenate([obs.robots[nb_ids], lattice.positions[[nodes[r] for r in nb_ids]], positions[reach].reshape(-1, 2)])
         points = np.array([d[0] for d in destinations])  # (5, 2)
         gap = points[:, None, :] - avoid[None, :, :]
         blocked = ((gap[..., 0] ** 2 + gap[..., 1] ** 2) < self.clearance**2).any(axis=1)
@@ -291,6 +305,7 @@ class CadqnPlanner:
 
     def _measure_agreement(self, plans: dict) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
+        pairs = nodes = signs = boards = 0
         for k, plan in plans.items():
             if plan is None or not plan["conflict"]:
                 continue
@@ -298,11 +313,32 @@ class CadqnPlanner:
                 mate = plans.get(m)
                 if mate is None:
                     continue
-                self._agreement[0] += 1
-                self._agreement[1] += cell_m == mate["own"]
-                own_signs = np.sign(np.subtract(mate["goal"], mate["own"]))
-                self._agreement[2] += bool(np.array_equal(np.sign(np.subtract(goal_m, cell_m)), own_signs))
-                self._agreement[3] += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
+                pairs += 1
+                nodes += cell_m == mate["own"]
+                signs += _signs(goal_m, cell_m) == _signs(mate["goal"], mate["own"])
+                boards += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
+        self._agreement += (pairs, nodes, signs, boards)
+
+
+@dataclass(frozen=True)
+class _Sight:
+    """What every robot's plan of one decision shares: the lattice, each robot's
+    distances to its nodes (``(N, G)``) and whom each robot's local sensor covers
+    (``local[r][q]``), computed once for all robots."""
+
+    lattice: Lattice
+    robot_dist: np.ndarray
+    local: list[list[bool]]
+
+    @classmethod
+    def of(cls, obs: Observation, lattice: Lattice, r_local: float) -> "_Sight":
+        rel = obs.robots[None, :, :] - obs.robots[:, None, :]  # rel[r, q] = p_q - p_r
+        return cls(lattice, pairwise_distances(obs.robots, lattice.positions), (np.hypot(rel[..., 0], rel[..., 1]) <= r_local).tolist())
+
+
+def _signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:
+    """The signs of ``goal - node``."""
+    return tuple((g > n) - (g < n) for g, n in zip(goal, node))
 
 
 def plan_arrays(plans: dict[int, dict | None]) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:

@@ -22,6 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
+from cadqn_sb3.core import MOVES
 from cadqn_sb3.runtime.sensors import pairwise_distances
 
 EPS = 1e-9
@@ -57,10 +58,27 @@ class Lattice:
         """Grid coordinates ``(x, y)`` of the nodes not generated (computed once)."""
         return frozenset((int(x), int(y)) for y, x in zip(*np.nonzero(self.index < 0)))
 
+    @cached_property
+    def cell_list(self) -> list[tuple[int, int]]:
+        """``cells`` as tuples of ints, by node number (computed once)."""
+        return [(x, y) for x, y in self.cells.tolist()]
+
+    @cached_property
+    def numbers(self) -> dict[tuple[int, int], int]:
+        """Node number by grid coordinates ``(x, y)``, for the generated nodes (computed once)."""
+        return {c: g for g, c in enumerate(self.cell_list)}
+
+    @cached_property
+    def steps(self) -> np.ndarray:
+        """``(G, 5)`` the node each action (:data:`~cadqn_sb3.core.MOVES`) leads to from
+        each node, -1 where it is off the grid or not generated (computed once)."""
+        padded = np.pad(self.index, 1, constant_values=-1)
+        x, y = self.cells[:, 0] + 1, self.cells[:, 1] + 1
+        return padded[y[:, None] + MOVES[None, :, 1], x[:, None] + MOVES[None, :, 0]]
+
     def node(self, x: int, y: int) -> int:
         """Node number at grid coordinates ``(x, y)``, -1 if off the grid or not generated."""
-        n = self.size
-        return int(self.index[y, x]) if 0 <= x < n and 0 <= y < n else -1
+        return self.numbers.get((x, y), -1)
 
 
 def lattice_offsets(size: int, spacing: float) -> np.ndarray:
@@ -91,15 +109,20 @@ def assign_nodes(lattice: Lattice, objects: np.ndarray, ids: np.ndarray, taken: 
     :param ids: ``(K,)`` object ids, the tie-break priority (lower first).
     :param taken: ``(G,)`` bool nodes already given away (e.g. to the robot itself).
     """
-    k, g = len(objects), len(lattice.positions)
+    return assign_by_distance(pairwise_distances(objects, lattice.positions), ids, taken)
+
+
+def assign_by_distance(dist: np.ndarray, ids: np.ndarray, taken: np.ndarray | None = None) -> np.ndarray:
+    """:func:`assign_nodes` from the ``(K, G)`` object-node distances (not modified)."""
+    k, g = dist.shape
     taken = np.zeros(g, dtype=bool) if taken is None else taken.copy()
     free = g - int(taken.sum())
     if k == 0 or free == 0:
         return np.full(k, -1, dtype=np.int64)
-    dist = pairwise_distances(objects, lattice.positions)
-    dist[:, taken] = np.inf
+    if free < g:
+        dist = np.where(taken, np.inf, dist)
     nearest = np.argmin(dist, axis=1)
-    if k <= free and len(np.unique(nearest)) == k:
+    if k <= free and len(set(nearest.tolist())) == k:
         return nearest
     # the greedy pass over (object, node) pairs by distance, then id, then node: an object
     # loses at most k - 1 nodes to others, so its k nearest nodes are all it can get

@@ -106,12 +106,26 @@ def step_toward(own: tuple[int, int], hale: np.ndarray, goal_xy: np.ndarray, siz
     HALE to ``goal_xy`` (8-way, grid y downwards), clipped to the ``size x size`` grid (not
     clipped if ``size`` is None). Every robot takes the same direction, so the swarm
     translates instead of converging on the goal point."""
+    heading = search_heading(hale, goal_xy)
+    return own if heading is None else step_along(own, heading, size)
+
+
+def search_heading(hale: np.ndarray, goal_xy: np.ndarray) -> tuple[int, int] | None:
+    """The grid direction ``(sx, sy)`` of :func:`step_toward` (8-way, grid y downwards), or
+    None when the goal is at the HALE."""
     dx, dy = float(goal_xy[0] - hale[0]), float(goal_xy[1] - hale[1])
     norm = math.hypot(dx, dy)
     if norm < 1e-9:
-        return own
+        return None
     sx = (dx > 0) - (dx < 0) if abs(dx) >= _AXIS_COS * norm else 0
     sy = (dy < 0) - (dy > 0) if abs(dy) >= _AXIS_COS * norm else 0  # grid y runs down
+    return sx, sy
+
+
+def step_along(own: tuple[int, int], heading: tuple[int, int], size: int | None) -> tuple[int, int]:
+    """Two nodes from ``own`` along the grid direction ``heading``, clipped as in
+    :func:`step_toward`."""
+    sx, sy = heading
     if size is None:
         return own[0] + 2 * sx, own[1] + 2 * sy
     return min(max(own[0] + 2 * sx, 0), size - 1), min(max(own[1] + 2 * sy, 0), size - 1)
