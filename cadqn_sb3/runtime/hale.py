@@ -42,14 +42,15 @@ class Hale:
         if not operational.any():
             self.velocity = np.zeros(2)
             return
-        velocity = self.gain * (robots[operational].mean(axis=0) - self.position)
+        team = robots[operational]
+        velocity = self.gain * (team.mean(axis=0) - self.position)
         speed = float(np.hypot(*velocity))
         if speed > self.v_max:
             velocity *= self.v_max / speed
         new = self.position + velocity * dt
         if tether is not None:
-            lo = robots[operational].max(axis=0) - tether
-            hi = robots[operational].min(axis=0) + tether
+            lo = team.max(axis=0) - tether
+            hi = team.min(axis=0) + tether
             new = np.where(lo <= hi, np.clip(new, lo, hi), new)
         new = self._bounded(new)
         self.velocity = (new - self.position) / dt

@@ -112,6 +112,12 @@ class Mission:
         self._relative = np.zeros(n, dtype=bool)
         self._t0 = np.zeros(n)
         self._t1 = np.zeros(n)
+        self._span = self._t1 - self._t0
+        self._travel = self._goal - self._start
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._pace = self._travel / self._span[:, None]
+        self._area = np.asarray(cfg.area, float)
+        self._alive_pairs: np.ndarray | None = None  # distinct operational pairs, until a failure
         self.planner.reset(PlannerSetup(cfg, self.targets.kind, self.capacity, self.robots.position.copy(), mission_sweep(cfg), self.rng))
         self.recorder = TraceRecorder(np.asarray(cfg.area, float), cfg.swarm_radius, self.targets.positions, self.targets.initial_need)
         self._apply_failures()
@@ -159,6 +165,9 @@ class Mission:
         self._start = self.robots.position - np.where(self._relative[:, None], self.hale.position, 0.0)
         self._t0 = np.full(n, self.time)
         self._t1 = np.maximum(arrive.astype(float), self.time + self.config.dt)
+        self._span = self._t1 - self._t0
+        self._travel = self._goal - self._start
+        self._pace = self._travel / self._span[:, None]
         self.robots.integral[:] = 0.0
 
     def advance(self) -> None:
@@ -202,28 +211,25 @@ class Mission:
     def _apply_failures(self) -> None:
         while self.fail_at and self.fail_at[0][0] <= self.time + 1e-9:
             self.robots.alive[self.fail_at.pop(0)[1]] = False
+            self._alive_pairs = None
 
     def _region(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(N, 2)`` lower and upper corners each robot's reference must stay within."""
-        cfg, n = self.config, self.config.n_robots
-        lo = np.full((n, 2), AREA_MARGIN)
-        hi = np.broadcast_to(np.asarray(cfg.area, float) - AREA_MARGIN, (n, 2)).copy()
-        if self.planner.keeps_swarm_box:
-            half = cfg.swarm_radius - BOX_MARGIN
-            lo = np.maximum(lo, self.hale.position - half)
-            hi = np.minimum(hi, self.hale.position + half)
-        return lo, hi
+        """``(2,)`` lower and upper corners every robot's reference must stay within."""
+        return self._corners(AREA_MARGIN, self.config.swarm_radius - BOX_MARGIN)
 
     def _fence(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(N, 2)`` corners no robot's step may cross: the area, and for a planner that
+        """``(2,)`` corners no robot's step may cross: the area, and for a planner that
         keeps the swarm box the box widened by ``FENCE_SLACK`` (the HALE moves after the
         robots, by at most the search pace times ``dt``: a robot on the fence is then still
         within the box's 1 m tolerance)."""
-        cfg, n = self.config, self.config.n_robots
-        lo = np.zeros((n, 2))
-        hi = np.broadcast_to(np.asarray(cfg.area, float), (n, 2)).copy()
+        return self._corners(0.0, self.config.swarm_radius + FENCE_SLACK)
+
+    def _corners(self, area_inset: float, half: float) -> tuple[np.ndarray, np.ndarray]:
+        """The area shrunk by ``area_inset``, and for a planner that keeps the swarm box
+        the box of half side ``half`` around the HALE within it, m."""
+        lo = np.full(2, area_inset)
+        hi = self._area - area_inset
         if self.planner.keeps_swarm_box:
-            half = cfg.swarm_radius + FENCE_SLACK
             lo = np.maximum(lo, self.hale.position - half)
             hi = np.minimum(hi, self.hale.position + half)
         return lo, hi
@@ -231,13 +237,12 @@ class Mission:
     def _velocity_commands(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """``(N, 2)`` velocity commands toward the moving reference points, each kept in
         its region ``[lo, hi]``."""
-        frame = np.where(self._relative[:, None], self.hale.position, 0.0)
-        frame_velocity = np.where(self._relative[:, None], self.hale.velocity, 0.0)
-        span = self._t1 - self._t0
-        s = np.clip((self.time - self._t0) / span, 0.0, 1.0)
-        travel = self._goal - self._start
-        reference = frame + self._start + travel * s[:, None]
-        feed = frame_velocity + np.where((s < 1.0)[:, None], travel / span[:, None], 0.0)
+        relative = self._relative[:, None]
+        frame = np.where(relative, self.hale.position, 0.0)
+        frame_velocity = np.where(relative, self.hale.velocity, 0.0)
+        s = np.clip((self.time - self._t0) / self._span, 0.0, 1.0)
+        reference = frame + self._start + self._travel * s[:, None]
+        feed = frame_velocity + np.where((s < 1.0)[:, None], self._pace, 0.0)
         # a reference held at the region's edge does not carry the robot on across it
         feed = np.where(((reference <= lo) & (feed < 0)) | ((reference >= hi) & (feed > 0)), 0.0, feed)
         reference = np.clip(reference, lo, hi)
@@ -249,16 +254,24 @@ class Mission:
         counts them from the trace."""
         alive = self.robots.alive
         self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
-        d2 = self._pairs[1].copy()
-        d2[~(alive[:, None] & alive[None, :])] = np.inf
-        np.fill_diagonal(d2, np.inf)
-        if alive.sum() > 1:
+        d2 = np.where(self._operational_pairs(), self._pairs[1], np.inf)
+        if self._n_alive > 1:
             self.min_separation = min(self.min_separation, float(np.sqrt(d2.min())))
         now = d2 < self.config.safety_distance**2
         onset = now & ~self._close
-        self.collisions += int(np.triu(onset).sum())
-        self.close_onsets += onset.sum(axis=1)
+        per_robot = onset.sum(axis=1)
+        self.collisions += int(per_robot.sum()) // 2  # onset is symmetric
+        self.close_onsets += per_robot
         self._close = now
+
+    def _operational_pairs(self) -> np.ndarray:
+        """``(N, N)`` bool pairs of distinct operational robots (kept until one fails)."""
+        if self._alive_pairs is None:
+            alive = self.robots.alive
+            self._alive_pairs = alive[:, None] & alive[None, :]
+            np.fill_diagonal(self._alive_pairs, False)
+            self._n_alive = int(alive.sum())
+        return self._alive_pairs
 
     def _record(self) -> None:
         r = self.robots

@@ -112,14 +112,18 @@ def drive_speed(state: RobotStates, psi_d: np.ndarray, command: np.ndarray, limi
 
 def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray, dt: float) -> np.ndarray:
     """Speeds cut so that no step carries a robot further out of its box ``[lo, hi]``
-    (``(N, 2)`` corners): a step that would cross an edge stops at it, and a robot already
-    outside may only move back in along that axis. Stored in ``state.speed``."""
+    (corners ``(2,)`` for all robots, or ``(N, 2)``): a step that would cross an edge
+    stops at it, and a robot already outside may only move back in along that axis.
+    Stored in ``state.speed``."""
     step = speed[:, None] * dt * state.direction
     nxt = state.position + step
     # the largest share of the step that stays inside (or gets no further out) on each axis
-    share = np.ones_like(step)
     out_lo = (nxt < lo) & (step < 0)
     out_hi = (nxt > hi) & (step > 0)
+    if not (out_lo.any() or out_hi.any()):
+        state.speed = speed.copy()  # the whole step (share 1 on every axis)
+        return state.speed
+    share = np.ones_like(step)
     with np.errstate(divide="ignore", invalid="ignore"):
         share = np.where(out_lo, np.clip((lo - state.position) / step, 0.0, 1.0), share)
         share = np.where(out_hi, np.clip((hi - state.position) / step, 0.0, 1.0), share)

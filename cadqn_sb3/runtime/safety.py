@@ -63,8 +63,8 @@ class SafetyLayer:
         reach: float = 0.0, guarded: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Desired headings turned away from guarded neighbours (see module doc); with
-        ``lo``/``hi`` ``(N, 2)`` a candidate may not take a robot out of that box within
-        ``reach`` m (one step at full speed)."""
+        ``lo``/``hi`` (``(2,)``, or ``(N, 2)`` one per robot) a candidate may not take a
+        robot out of that box within ``reach`` m (one step at full speed)."""
         rel, near = guarded if guarded is not None else self.guarded(positions)
         rows = np.flatnonzero(near.any(axis=1) & moving)
         if rows.size == 0:
@@ -75,7 +75,8 @@ class SafetyLayer:
         feasible = ~(approach & near[rows, None, :]).any(axis=2)
         if lo is not None and hi is not None:
             ahead = positions[rows, None, :] + reach * dirs
-            outward = ((ahead < lo[rows, None, :]) & (dirs < 0)) | ((ahead > hi[rows, None, :]) & (dirs > 0))
+            lo, hi = (b if b.ndim == 1 else b[rows, None, :] for b in (np.asarray(lo), np.asarray(hi)))
+            outward = ((ahead < lo) & (dirs < 0)) | ((ahead > hi) & (dirs > 0))
             feasible &= ~outward.any(axis=2) | (np.arange(len(_OFFSETS)) == 0)[None, :]
         first = np.argmax(feasible, axis=1)
         change = feasible.any(axis=1) & (first > 0)

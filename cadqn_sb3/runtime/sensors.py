@@ -78,7 +78,7 @@ class StillnessTracker:
         """Record a reading of ``positions`` by the observers where ``visible (obs, N)``."""
         shift = self.anchor - positions[None, :, :]
         moved = visible & (shift[..., 0] ** 2 + shift[..., 1] ** 2 > self.tolerance**2)
-        self.anchor[moved] = np.broadcast_to(positions, self.anchor.shape)[moved]
+        np.copyto(self.anchor, positions, where=moved[..., None])
         self.moved_at[moved] = time
 
     def presumed_failed(self, time: float) -> np.ndarray:

@@ -120,7 +120,10 @@ class Targets:
         if live.size == 0:
             return []
         dist = np.hypot(*(self.positions[live, None, :] - robots[None, :, :]).transpose(2, 0, 1))
-        eligible = (dist <= radius) & ~self.visited[live] & (capacity[:, self.kind[live]].T > 0)
+        within = dist <= radius
+        if not within.any():
+            return []
+        eligible = within & ~self.visited[live] & (capacity[:, self.kind[live]].T > 0)
         if alive is not None:
             eligible &= np.asarray(alive, dtype=bool)[None, :]
         new = []
