@@ -31,6 +31,8 @@ def conflict_free_state(position: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 #: ``SLOT[y][x]``: clockwise index of the region node at offset (x, y).
 _SLOT = ((0, 1), (3, 2))
+#: ``_FROM_SLOT[s]``: the clockwise indices read from slot ``s`` on.
+_FROM_SLOT = tuple(np.roll(np.arange(4), -s) for s in range(4))
 
 
 def _region_table(
@@ -51,7 +53,7 @@ def _region_table(
 
 def _own_row(table: np.ndarray, slot: int, own_signs: np.ndarray) -> np.ndarray:
     """The table read clockwise from ``slot``, with the robot itself on its own node."""
-    row = np.roll(table, -slot, axis=0)
+    row = table[_FROM_SLOT[slot]]  # np.roll(table, -slot, axis=0)
     row[0, :2] = own_signs
     row[0, 2] = 1.0
     return row.reshape(CONFLICT_STATE_SIZE)

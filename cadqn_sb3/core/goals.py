@@ -28,16 +28,21 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     """
     positions, targets = np.asarray(positions), np.asarray(targets)
     o = np.asarray(origin)
-    goals = [(int(x), int(y)) for x, y in np.clip(targets, o, o + 1)]
+    goals = [(int(x), int(y)) for x, y in np.clip(targets, o, o + 1).tolist()]
+    out = targets.copy()
+    if len(set(goals)) == len(goals):
+        return out
     taken = {g for g in goals if goals.count(g) == 1}
     shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
     shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r, 0])) + abs(goals[r][1] - int(positions[r, 1])), int(ids[r])))
-    board = [(int(o[0] + dx), int(o[1] + dy)) for dx, dy in CLOCKWISE]
-    out = targets.copy()
+    board = [(int(o[0] + dx), int(o[1] + dy)) for dx, dy in CLOCKWISE.tolist()]
     for r in shared:
         if goals[r] in taken:
-            free = [b for b in board if b not in taken]
-            goals[r] = min(free, key=lambda b: (float(np.hypot(*(targets[r] - b))), int(np.abs(positions[r] - b).sum()), board.index(b)))
+            free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
+            gap = targets[r] - np.array(free)
+            near = np.hypot(gap[:, 0], gap[:, 1]).tolist()
+            steps = np.abs(positions[r] - np.array(free)).sum(axis=1).tolist()
+            goals[r] = free[min(range(len(free)), key=lambda i: (near[i], steps[i]))]
             out[r] = goals[r]
         taken.add(goals[r])
     return out

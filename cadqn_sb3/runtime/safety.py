@@ -67,6 +67,9 @@ class SafetyLayer:
         robot out of that box within ``reach`` m (one step at full speed)."""
         rel, near = guarded if guarded is not None else self.guarded(positions)
         rows = np.flatnonzero(near.any(axis=1) & moving)
+        if rows.size:  # a desired heading that approaches no guarded neighbour is kept
+            wanted = np.stack([np.cos(psi_d[rows]), np.sin(psi_d[rows])], axis=1)
+            rows = rows[((np.einsum("rk,rjk->rj", wanted, rel[rows]) > 0) & near[rows]).any(axis=1)]
         if rows.size == 0:
             return psi_d
         angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
