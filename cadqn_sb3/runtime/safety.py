@@ -68,19 +68,19 @@ class SafetyLayer:
         rel, near = guarded if guarded is not None else self.guarded(positions)
         rows = np.flatnonzero(near.any(axis=1) & moving)
         if rows.size:  # a desired heading that approaches no guarded neighbour is kept
-            wanted = np.stack([np.cos(psi_d[rows]), np.sin(psi_d[rows])], axis=1)
-            rows = rows[((np.einsum("rk,rjk->rj", wanted, rel[rows]) > 0) & near[rows]).any(axis=1)]
+            rows = rows[(_along(np.cos(psi_d[rows, None]), np.sin(psi_d[rows, None]), rel[rows]) & near[rows]).any(axis=1)]
         if rows.size == 0:
             return psi_d
         angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
-        dirs = np.stack([np.cos(angles), np.sin(angles)], axis=2)  # (r, C, 2)
-        approach = np.einsum("rck,rjk->rcj", dirs, rel[rows]) > 0
-        feasible = ~(approach & near[rows, None, :]).any(axis=2)
+        cos, sin = np.cos(angles), np.sin(angles)
+        feasible = ~(_along(cos[:, :, None], sin[:, :, None], rel[rows, None]) & near[rows, None, :]).any(axis=2)
         if lo is not None and hi is not None:
-            ahead = positions[rows, None, :] + reach * dirs
-            lo, hi = (b if b.ndim == 1 else b[rows, None, :] for b in (np.asarray(lo), np.asarray(hi)))
-            outward = ((ahead < lo) & (dirs < 0)) | ((ahead > hi) & (dirs > 0))
-            feasible &= ~outward.any(axis=2) | (np.arange(len(_OFFSETS)) == 0)[None, :]
+            lo, hi = (np.broadcast_to(b, positions.shape)[rows] for b in (lo, hi))
+            outward = np.zeros(angles.shape, dtype=bool)
+            for axis, unit in enumerate((cos, sin)):
+                ahead = positions[rows, axis, None] + reach * unit
+                outward |= ((ahead < lo[:, axis, None]) & (unit < 0)) | ((ahead > hi[:, axis, None]) & (unit > 0))
+            feasible &= ~outward | (np.arange(len(_OFFSETS)) == 0)[None, :]
         first = np.argmax(feasible, axis=1)
         change = feasible.any(axis=1) & (first > 0)
         out = psi_d.copy()
@@ -97,7 +97,14 @@ class SafetyLayer:
         vectors of ``heading``, if already computed)."""
         rel, near = guarded if guarded is not None else self.guarded(positions)
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
-        approach = (np.einsum("ijk,ik->ij", rel, h) > 0) & near
+        approach = _along(h[:, 0, None], h[:, 1, None], rel) & near
         hold = approach.any(axis=1) & (speed > 0)
         self.holds += int(hold.sum())
         return np.where(hold, 0.0, speed)
+
+
+def _along(x: np.ndarray, y: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """Whether the directions ``(x, y)`` have a positive component along the offsets
+    ``rel`` (``(..., 2)``; broadcast)."""
+    return x * rel[..., 0] + y * rel[..., 1] > 0
+
