@@ -1,5 +1,6 @@
 """Mission simulation speed: simulated seconds per wall second, and robot decisions per
-second, with 3, 6 and 15 robots on one core (SPEC section 9: >= 100x real time with 15).
+second, with 3, 6 and 15 robots on one core (SPEC section 9: >= 200x real time with 15;
+aim 1000x).
 
 Runs whole missions on the paper's comparison setting (90 x 90 m, 15 targets, r_g 20 m,
 30 x 30 m swarm box, 300 s limit) and divides the simulated time by the wall time of
