@@ -3,12 +3,17 @@ result, and (CA-DQN) every robot's plan at every decision -- hashed and compared
 the digest the code gave when the lock was set. A change that moves any of them, by a
 bit, fails here; a speed-up must not.
 
-Re-print the digests (only after a change that is *meant* to change results)::
+The policies are the tests' greedy double, so retraining the shipped policies does not
+move the lock. Floating-point results may differ in the last bit across numpy builds
+and CPU instruction sets (e.g. SIMD sin/cos), so the digests hold for the platform they
+were set on (``PLATFORM``) and the test skips elsewhere. Re-print the digests (only
+after a change that is *meant* to change results, or to set them on another platform)::
 
     PYTHONPATH=. python tests/test_runtime_same_traces.py
 """
 
 import hashlib
+import platform
 import sys
 from dataclasses import fields
 
@@ -18,8 +23,8 @@ import pytest
 from cadqn_sb3.planners import make_planner
 from cadqn_sb3.runtime import MissionConfig
 from cadqn_sb3.runtime.mission import Mission
-from cadqn_sb3.runtime.policies import load_policy_pair
 from cadqn_sb3.runtime.trace import TRACE_KEYS
+from test_runtime_doubles import greedy_pair
 
 #: name -> (mission options, seed).
 CASES: dict[str, tuple[dict, int]] = {
@@ -33,16 +38,18 @@ CASES: dict[str, tuple[dict, int]] = {
     "6-spread": (dict(n_robots=6, search="spread", safety=False, time_limit=60.0), 8),
 }
 
-#: The digests the code gave when the lock was set.
+#: The platform the digests were set on (:func:`platform_fingerprint`).
+PLATFORM = "e7c35e4313eda9af"
+#: The digests the code gave when the lock was set (greedy double policies).
 DIGESTS = {
-    "3-safety-off": "6c9a426083c013c1611aa96259961fec5981ab7000f9d953ba437497bc41d453",
-    "6-safety-on": "1f960df4e82e2d42f9fbf131df94e432d733633b65ee15a45d6d03b80dcdd488",
-    "15-safety-off": "9ce95626a0ce6b98222869be9eeaec3ba10eb1938458bd6bea6d8e250a694a0e",
-    "10-faults": "223cf69108ef416e089f3cd34179116a0a14732a1348140b4a584549283fb8d7",
-    "6-right-of-way-all": "8a80e4784d8fed39d2c09d2b3dd1bd23d514f7d7fc1173860339dbb244e1e097",
-    "6-right-of-way-mutual": "4cae34497e5fc58bd3177b9b1abf95570b67808009f1de1f3e6ad052ef203502",
+    "3-safety-off": "45b87247b11be3a2dff389fe275bf2f873985a96b833409197b595e702a52c71",
+    "6-safety-on": "946916200a4111a93b564ace8117d7ba38bfa95538b6e95392eea52e49df4daf",
+    "15-safety-off": "9529b32898a501ca42acb8a19e84726f507b16ee87fff5761b3eaf1a1983803e",
+    "10-faults": "5de8818f93a699ae9a3a49033dd4fc65bd0675285956fda386147f5becda814e",
+    "6-right-of-way-all": "236288ffe5164996f737e42a6d3f43cccb670138dd8b37d52f7e55a875a4754f",
+    "6-right-of-way-mutual": "717df294a4bd12c650964981f1baccf005782384ad9a1b95c8d14a1b7bd1d5d6",
     "6-coalition": "107935612403b34ec456b0e24cd971d98c64d0df24045eca18c5601bd762a061",
-    "6-spread": "742350fbaf7e362e67875054dda155dc06bcadbda4f898d28f736dddddce0e0c",
+    "6-spread": "ec8c366937aa83076a21eb6d821e40b37405d4af3c633e8c00be2c66af076ff3",
 }
 
 
@@ -91,17 +98,23 @@ def mission_digest(name: str, policies) -> str:
     return h.hexdigest()
 
 
-@pytest.fixture(scope="module")
-def policies():
-    return load_policy_pair()
+def platform_fingerprint() -> str:
+    """numpy's version, the machine and the CPU features numpy dispatches on."""
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    features = ",".join(sorted(k for k, v in __cpu_features__.items() if v))
+    return hashlib.sha256(f"{np.__version__}|{platform.machine()}|{features}".encode()).hexdigest()[:16]
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_a_mission_gives_the_locked_numbers(name, policies):
-    assert mission_digest(name, policies) == DIGESTS[name]
+def test_a_mission_gives_the_locked_numbers(name):
+    if platform_fingerprint() != PLATFORM:
+        pytest.skip(f"digests set on platform {PLATFORM}; this is {platform_fingerprint()} (re-print them here to lock)")
+    assert mission_digest(name, greedy_pair()) == DIGESTS[name]
 
 
 if __name__ == "__main__":
-    pair = load_policy_pair()
+    print(f'PLATFORM = "{platform_fingerprint()}"')
+    pair = greedy_pair()
     for case in CASES:
         print(f'    "{case}": "{mission_digest(case, pair)}",', file=sys.stdout, flush=True)
