@@ -27,9 +27,12 @@ class ShippedPolicy:
     :param game: ``"conflict"`` or ``"conflict_free"``.
     :param obs_mode: the observation it reads (``"paper"`` or ``"extended"``).
     :param alias: the name the command line accepts for it.
-    :param stages: the rl-zoo curriculum stages in order; the last one's best model ships.
+    :param stages: the rl-zoo curriculum stages in order; the last one's best model ships,
+        unless ``fine_tune`` is set.
     :param exp_id: its experiment id in the rl-zoo layout :data:`ZOO_DIR`
         (``dqn/<env id>_<exp_id>/``, for ``rl_zoo3.enjoy --exp-id``).
+    :param fine_tune: the curriculum folder of the ``cadqn_sb3.training.fine_tune`` run
+        that continues from the last stage; its ``best_model.zip`` ships.
     """
 
     name: str
@@ -38,14 +41,18 @@ class ShippedPolicy:
     alias: str
     stages: tuple[str, ...]
     exp_id: int
+    fine_tune: str | None = None
 
 
 #: Shipped policies by folder name.
 SHIPPED: dict[str, ShippedPolicy] = {
     p.name: p
     for p in (
-        ShippedPolicy("conflict_paper", "conflict", "paper", "paper", ("paper_2", "paper_3", "paper_mixed"), 1),
-        ShippedPolicy("conflict_extended", "conflict", "extended", "extended", ("extended_2", "extended_3", "extended_mixed"), 2),
+        ShippedPolicy("conflict_paper", "conflict", "paper", "paper", ("paper_2", "paper_3", "paper_mixed"), 1, "paper_fine_tune"),
+        ShippedPolicy(
+            "conflict_extended", "conflict", "extended", "extended", ("extended_2", "extended_3", "extended_mixed"), 2,
+            "extended_fine_tune",
+        ),
         ShippedPolicy("conflict_free", "conflict_free", "paper", "default", ("conflict_free",), 1),
     )
 }

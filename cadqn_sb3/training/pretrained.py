@@ -55,11 +55,15 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
     from cadqn_sb3.export import export_checkpoint
     from cadqn_sb3.training.curve import plot_curve
 
-    env_id, stages = ENV_IDS[SHIPPED[name].game], SHIPPED[name].stages
+    policy = SHIPPED[name]
+    env_id, stages = ENV_IDS[policy.game], policy.stages
     runs = [run_folder(logs, s, env_id) for s in stages]
+    best = runs[-1] if policy.fine_tune is None else logs / policy.fine_tune
+    if not (best / "best_model.zip").is_file():
+        raise FileNotFoundError(f"no best_model.zip in {best}")
     dest = out / name
     dest.mkdir(parents=True, exist_ok=True)
-    write_bytes(dest / "model.zip", (runs[-1] / "best_model.zip").read_bytes())
+    write_bytes(dest / "model.zip", (best / "best_model.zip").read_bytes())
     for f in ("config.yml", "args.yml"):
         write_bytes(dest / f, (runs[-1] / env_id / f).read_bytes())
     plot_curve([(s, r) for s, r in zip(stages, runs)], dest / "training_curve.png", f"{name}: {' -> '.join(stages)}")
@@ -80,8 +84,12 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int) -> Path:
         "stages": [{"stage": s, "run": str(r)} for s, r in zip(stages, runs)],
         "seed": seed,
         "cadqn_sb3": cadqn_sb3.__version__,
-        "commands": "scripts/train_curriculum.sh (rl-zoo), then python -m cadqn_sb3.training.pretrained",
+        "commands": "scripts/train_curriculum.sh (rl-zoo"
+        + (", then python -m cadqn_sb3.training.fine_tune" if policy.fine_tune else "")
+        + "), then python -m cadqn_sb3.training.pretrained",
     }
+    if policy.fine_tune is not None:
+        provenance["fine_tune"] = json.loads((best / "fine_tune.json").read_text())
     write_text(dest / "provenance.json", json.dumps(provenance, indent=2) + "\n")
     write_model_card(name, out)
     write_zoo_entry(name, out)
@@ -201,6 +209,15 @@ def model_card(name: str, out: Path) -> str:
         "around masked nodes; the action mask masks the Q-network's argmax"
     )
     stages = " -> ".join(s["stage"] for s in provenance["stages"])
+    tuned = provenance.get("fine_tune")
+    shipped_model = (
+        "the last stage's best model was then fine-tuned by `python -m cadqn_sb3.training.fine_tune` "
+        "(best-response policy search on the exact self-play return of every instance, collisions scored "
+        f"{tuned['config']['collision_reward']}, {len(tuned['rounds'])} round(s), {tuned['cpu_seconds']} s of CPU; "
+        "the record is `provenance.json`'s `fine_tune`), and that network (`model.zip`) ships"
+        if tuned
+        else "the last stage's best model (`model.zip`) ships"
+    )
     hyper = {k: v for k, v in config.items() if k not in ("env_kwargs", "callback", "replay_buffer_class")}
     hyper_lines = "\n".join(f"| `{k}` | `{v}` |" for k, v in hyper.items())
     kwargs_text = ", ".join(f"`{k}={v!r}`" for k, v in env_kwargs.items()) or "the defaults (none given)"
@@ -243,8 +260,8 @@ it (`evaluation.json`, `config.yml`, `args.yml`, `provenance.json`); do not edit
 ## Training
 
 rl-baselines3-zoo (`scripts/train_curriculum.sh`, then this packaging step), seed
-{provenance['seed']}, curriculum stages {stages}; the last stage's best model (`model.zip`)
-ships. Hyperparameters of the last stage (`config.yml`):
+{provenance['seed']}, curriculum stages {stages}; {shipped_model}. Hyperparameters of the last
+rl-zoo stage (`config.yml`):
 
 | hyperparameter | value |
 | --- | --- |

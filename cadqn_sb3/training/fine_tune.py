@@ -1,0 +1,225 @@
+"""Fine-tune a trained conflict policy by best-response policy search on the exact return.
+
+The last stage of the conflict curriculum (``scripts/train_curriculum.sh``), after the
+rl-zoo DQN stages::
+
+    python -m cadqn_sb3.training.fine_tune logs/curriculum/paper_mixed/dqn/CADQN-Conflict-v0_1/best_model.zip \\
+        -f logs/curriculum/paper_fine_tune --seed 0 --collision-reward -10
+
+Rounds of
+
+1. read the network's greedy policy off its Q-values at every distinct input
+   (:func:`~cadqn_sb3.training.exact_play.decisions_of`);
+2. improve it by :class:`~cadqn_sb3.training.best_response.BestResponseSearch` sweeps,
+   scored on the exact return of self-play over every instance (collisions scored with
+   ``--collision-reward``);
+3. fit the *same* network to the improved choices: masked cross-entropy of its outputs,
+   as logits, over the available actions at every (input, corner) decision, until its
+   masked argmax makes every choice (or ``--fit-steps`` run out);
+
+until the network's own greedy policy is a fixed point of the search. The network stays
+the checkpoint's skip-connection ``ConflictPolicy`` (its outputs now rank the actions
+rather than estimate returns), saved as a normal SB3 ``.zip`` (``best_model.zip``, as
+rl-zoo names a stage's result) beside ``fine_tune.json``, the record of every round.
+"""
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cadqn_sb3.core import CONFLICT_STATE_SIZE
+from cadqn_sb3.core.observation import network_input_size
+from cadqn_sb3.envs.conflict_board import NODE_MASK
+from cadqn_sb3.files import write_text
+from cadqn_sb3.training.best_response import BestResponseSearch
+from cadqn_sb3.training.exact_play import (
+    ROBOT_COUNTS,
+    ExactGames,
+    decisions_of,
+)
+
+
+@dataclass
+class FineTuneConfig:
+    """Settings of the fine-tune.
+
+    :param collision_reward: the reward a collision is scored with in the search (the
+        game's own is −1; a harsher one trades solved games for collision-free ones).
+    :param max_sweeps: search sweeps per round at most (a round ends early once a sweep
+        changes nothing).
+    :param rounds: search-then-fit rounds at most.
+    :param fit_steps: full-batch Adam steps per fit at most.
+    :param learning_rate: Adam's step size for the fit.
+    :param seed: seeds the sweep order and torch.
+    :param counts: robot counts the search scores (one policy for all of them).
+    """
+
+    collision_reward: float = -10.0
+    max_sweeps: int = 20
+    rounds: int = 3
+    fit_steps: int = 5000
+    learning_rate: float = 1e-3
+    seed: int = 0
+    counts: tuple[int, ...] = ROBOT_COUNTS
+
+
+@dataclass
+class RoundRecord:
+    """One search-then-fit round: the search's objective before and after, its sweeps,
+    the choices the fit missed, and the exact scores of the network afterwards."""
+
+    objective_before: float
+    objective_after: float
+    sweeps: int
+    changed: int
+    fit_steps: int
+    fit_misses: int
+    scores: list[dict] = field(default_factory=list)
+
+
+def obs_mode_of(model) -> str:
+    """``"paper"`` or ``"extended"``: what the conflict policy of ``model`` reads."""
+    size = int(model.observation_space["state"].shape[0])
+    modes = {CONFLICT_STATE_SIZE: "paper", network_input_size(CONFLICT_STATE_SIZE, "extended"): "extended"}
+    if size not in modes or getattr(model.policy, "architecture", None) != "conflict":
+        raise ValueError(f"not a conflict policy: its network reads {size} numbers, a conflict network {sorted(modes)}")
+    return modes[size]
+
+
+def network_q(q_net, inputs: np.ndarray) -> np.ndarray:
+    """The network body's outputs at ``inputs`` (``(U, d)`` -> ``(U, 5)``)."""
+    import torch as th
+
+    with th.no_grad():
+        return q_net(th.as_tensor(inputs)).numpy()
+
+
+def fit_network(q_net, games: ExactGames, actions: np.ndarray, steps: int, learning_rate: float) -> tuple[int, int]:
+    """Train ``q_net`` (the policy's network body) so that its masked argmax plays
+    ``actions`` at every decision; returns (steps run, decisions still missed)."""
+    import torch as th
+
+    inputs = th.as_tensor(games.inputs)
+    which = th.as_tensor(games.decision_input)
+    allowed = th.as_tensor(NODE_MASK[games.decision_corner])
+    target = th.as_tensor(actions)
+    optimizer = th.optim.Adam(q_net.parameters(), lr=learning_rate)
+
+    def misses() -> int:
+        with th.no_grad():
+            logits = q_net(inputs)[which].masked_fill(~allowed, -th.inf)
+            return int((logits.argmax(dim=1) != target).sum())
+
+    step = 0
+    while step < steps and misses():
+        for _ in range(min(50, steps - step)):
+            logits = q_net(inputs)[which].masked_fill(~allowed, -1e9)
+            loss = th.nn.functional.cross_entropy(logits, target)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            step += 1
+    return step, misses()
+
+
+def fine_tune(model, config: FineTuneConfig, games: ExactGames | None = None, progress: bool = True) -> list[RoundRecord]:
+    """Fine-tune ``model`` (an SB3 DQN with a ``ConflictPolicy``) in place; the rounds' records."""
+    import torch as th
+    from tqdm.auto import tqdm
+
+    th.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    games = games or ExactGames(obs_mode_of(model), counts=config.counts)
+    q_net = model.policy.q_net.q_net
+    records = []
+    for r in range(config.rounds):
+        greedy = decisions_of(games, network_q(q_net, games.inputs))
+        search = BestResponseSearch(games, greedy, config.collision_reward)
+        before, sweeps, changed = search.objective(), 0, 0
+        with tqdm(total=len(search.options), desc=f"round {r + 1} sweep 1", disable=not progress, leave=False) as bar:
+            while sweeps < config.max_sweeps:
+                bar.reset()
+                bar.set_description(f"round {r + 1} sweep {sweeps + 1}")
+                n = search.sweep(rng, bar.update)
+                sweeps += 1
+                changed += n
+                bar.set_postfix(changed=n, objective=f"{search.objective():.4f}")
+                if not n:
+                    break
+        steps, missed = fit_network(q_net, games, search.actions, config.fit_steps, config.learning_rate)
+        fitted = decisions_of(games, network_q(q_net, games.inputs))
+        scores = [asdict(games.score(fitted, n)) for n in config.counts]
+        records.append(RoundRecord(before, search.objective(), sweeps, changed, steps, missed, scores))
+        if progress:
+            print(f"round {r + 1}: objective {before:.4f} -> {search.objective():.4f} in {sweeps} sweeps "
+                  f"({changed} inputs changed); fit {steps} steps, {missed} choices missed; " + score_line(scores))
+        if not changed and not missed:
+            break
+    model.policy.q_net_target.load_state_dict(model.policy.q_net.state_dict())
+    return records
+
+
+def score_line(scores: list[dict]) -> str:
+    """``n robots: collision-free / solved / gap`` for each count, in one line."""
+    return "; ".join(f"{s['n_robots']}: {100 * s['collision_free']:.2f} % / {100 * s['solved']:.2f} % / {s['mean_gap']:.4f}" for s in scores)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    defaults = FineTuneConfig()
+    parser = argparse.ArgumentParser(prog="python -m cadqn_sb3.training.fine_tune", description=__doc__.splitlines()[0])
+    parser.add_argument("model", type=Path, help="the SB3 checkpoint to start from (e.g. a DQN stage's best_model.zip; loaded with DQN.load, so only one you made)")
+    parser.add_argument("-f", "--folder", type=Path, required=True, help="where best_model.zip and fine_tune.json go")
+    parser.add_argument("--seed", type=int, default=defaults.seed)
+    parser.add_argument("--collision-reward", type=float, default=defaults.collision_reward)
+    parser.add_argument("--max-sweeps", type=int, default=defaults.max_sweeps)
+    parser.add_argument("--rounds", type=int, default=defaults.rounds)
+    parser.add_argument("--fit-steps", type=int, default=defaults.fit_steps)
+    parser.add_argument("--learning-rate", type=float, default=defaults.learning_rate)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar or round lines")
+    args = parser.parse_args(argv)
+    if not args.model.is_file():
+        parser.error(f"checkpoint not found: {args.model}")
+    for name in ("max_sweeps", "rounds", "fit_steps"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if not (args.learning_rate > 0 and args.collision_reward < 0 and args.seed >= 0):
+        parser.error(f"need --learning-rate > 0, --collision-reward < 0 and --seed >= 0, got "
+                     f"{args.learning_rate}, {args.collision_reward}, {args.seed}")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    import torch as th
+    from stable_baselines3 import DQN
+
+    th.set_num_threads(1)
+    config = FineTuneConfig(args.collision_reward, args.max_sweeps, args.rounds, args.fit_steps, args.learning_rate, args.seed)
+    try:
+        model = DQN.load(args.model, device="cpu")
+        obs_mode_of(model)
+    except (ValueError, KeyError, OSError) as err:
+        print(f"python -m cadqn_sb3.training.fine_tune: {args.model}: {err}", file=sys.stderr)
+        return 2
+    started = time.process_time()
+    records = fine_tune(model, config, progress=not args.no_progress)
+    args.folder.mkdir(parents=True, exist_ok=True)
+    model.save(args.folder / "best_model.zip")
+    report = {
+        "start": str(args.model),
+        "obs_mode": obs_mode_of(model),
+        "config": asdict(config),
+        "cpu_seconds": round(time.process_time() - started, 1),
+        "rounds": [asdict(r) for r in records],
+    }
+    write_text(args.folder / "fine_tune.json", json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
