@@ -30,7 +30,8 @@ def zoo_config(name: str = "dqn.yml") -> Path:
 def pretrained_zoo_folder() -> Path:
     """The shipped policies in rl-zoo's folder layout, for ``rl_zoo3.enjoy -f``:
     ``dqn/CADQN-Conflict-v0_1`` (``conflict_paper``), ``dqn/CADQN-Conflict-v0_2``
-    (``conflict_extended``) and ``dqn/CADQN-ConflictFree-v0_1`` (``conflict_free``), each
+    (``conflict_extended``), ``dqn/CADQN-Conflict-v0_3`` (``conflict_paper_dqn``) and
+    ``dqn/CADQN-ConflictFree-v0_1`` (``conflict_free``), each
     ``<env id>.zip`` with ``<env id>/config.yml`` and ``args.yml`` (symlinks to the files
     in ``pretrained/<name>/``; an installed wheel holds copies)."""
     return Path(__file__).parent / "pretrained" / "rl_zoo"

@@ -5,7 +5,11 @@
 # The conflict policies follow the paper's curriculum: 2 robots, then 3 continuing from
 # the best 2-robot model (-i), then a mixed stage that draws 2, 3 or 4 robots per episode
 # continuing from the best 3-robot model, so one policy serves every count (a last stage
-# of 4 robots only forgets 2 and 3). Hyperparameters: zoo_configs/dqn.yml.
+# of 4 robots only forgets 2 and 3). Hyperparameters: zoo_configs/dqn.yml. A last stage,
+# not rl-zoo, fine-tunes the mixed stage's best network by best-response policy search on
+# the exact self-play return (python -m cadqn_sb3.training.fine_tune; docs/decisions.md,
+# "Training routes for the conflict policy"), and that network ships; conflict_paper_dqn
+# ships the paper mode's DQN stages alone, for comparison.
 #
 #   LOGS=logs/curriculum SEED=0 bash scripts/train_curriculum.sh
 #   ONLY="conflict_extended" SEED=1 LOGS=logs/seed1 OUT=logs/seed1/pretrained bash scripts/train_curriculum.sh
@@ -21,7 +25,7 @@ LOGS=${LOGS:-logs/curriculum}
 SEED=${SEED:-0}
 CONFLICT=CADQN-Conflict-v0
 FREE=CADQN-ConflictFree-v0
-ONLY=${ONLY:-conflict_free conflict_paper conflict_extended}
+ONLY=${ONLY:-conflict_free conflict_paper conflict_paper_dqn conflict_extended}
 wants() { [[ " $ONLY " == *" $1 "* ]]; }
 
 zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $HP: extra --hyperparams
@@ -37,7 +41,7 @@ best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
 if wants conflict_free; then HP="" zoo conflict_free --env "$FREE"; fi
 for mode in paper extended; do
-  wants "conflict_$mode" || continue
+  wants "conflict_$mode" || wants "conflict_${mode}_dqn" || continue  # _dqn: the same stages, not fine-tuned
   # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
   returns=""; if [ "$mode" = paper ]; then returns="replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"; fi
   # a continued stage keeps the trained policy's greedy quality: light exploration only
@@ -47,6 +51,8 @@ for mode in paper extended; do
     --env-kwargs n_robots:3 "obs_mode:'$mode'" -i "$(best "${mode}_2" "$CONFLICT")"
   HP="$returns $continued" zoo "${mode}_mixed" --env "$CONFLICT" -n 200000 \
     --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" -i "$(best "${mode}_3" "$CONFLICT")"
+  rm -rf "$LOGS/${mode}_fine_tune"
+  "$PY" -m cadqn_sb3.training.fine_tune "$(best "${mode}_mixed" "$CONFLICT")" -f "$LOGS/${mode}_fine_tune" --seed "$SEED"
 done
 
 "$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out "${OUT:-cadqn_sb3/pretrained}" --seed "$SEED" --only $ONLY

@@ -49,8 +49,8 @@ def test_vectorised_states_are_the_core_encoding_on_every_placement(n):
     table = games.tables[n]
     rng = np.random.default_rng(n)
     for s in rng.choice(len(table.decision), 300, replace=False):
-        nodes = table.configs[s % len(table.configs)]
-        targets = table.targets[s // len(table.configs)]
+        nodes = table.configs[table.state_placement[s]]
+        targets = table.targets[table.state_tuple[s]]
         expected = conflict_states(CLOCKWISE[nodes], targets)
         got = states_of(nodes[None], targets[None])[0]
         assert np.array_equal(got, expected)
@@ -132,7 +132,7 @@ def test_fine_tune_is_seeded(two_robots):
     weights = []
     for _ in range(2):
         model = untrained_model(seed=5)
-        fine_tune(model, FineTuneConfig(counts=(2,), rounds=1, max_sweeps=2, seed=3), two_robots, progress=False)
+        fine_tune(model, FineTuneConfig(counts=(2,), rounds=1, restarts=2, max_sweeps=2, seed=3), two_robots, progress=False)
         weights.append(th.cat([p.flatten() for p in model.policy.q_net.parameters()]))
     assert th.equal(weights[0], weights[1])
 
@@ -145,7 +145,7 @@ def run_command(*args):
 def test_command_writes_a_loadable_checkpoint_and_its_record(tmp_path):
     untrained_model().save(tmp_path / "start.zip")
     out = run_command(str(tmp_path / "start.zip"), "-f", str(tmp_path / "tuned"), "--max-sweeps", "1",
-                      "--rounds", "1", "--fit-steps", "50", "--no-progress")
+                      "--restarts", "1", "--rounds", "1", "--fit-steps", "50", "--no-progress")
     assert out.returncode == 0, out.stderr[-3000:]
     model = DQN.load(tmp_path / "tuned" / "best_model.zip", device="cpu")
     assert isinstance(model.policy, ConflictPolicy)

@@ -23,6 +23,7 @@ LAYOUT = {
     "conflict_paper": ("CADQN-Conflict-v0", 1),
     "conflict_extended": ("CADQN-Conflict-v0", 2),
     "conflict_free": ("CADQN-ConflictFree-v0", 1),
+    "conflict_paper_dqn": ("CADQN-Conflict-v0", 3),
 }
 GENERATED = {"README.md"}  # per policy folder, besides rl_zoo/
 

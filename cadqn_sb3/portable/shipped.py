@@ -54,6 +54,8 @@ SHIPPED: dict[str, ShippedPolicy] = {
             "extended_fine_tune",
         ),
         ShippedPolicy("conflict_free", "conflict_free", "paper", "default", ("conflict_free",), 1),
+        # the DQN curriculum alone, before the fine-tune (docs/decisions.md, "Training routes")
+        ShippedPolicy("conflict_paper_dqn", "conflict", "paper", "paper-dqn", ("paper_2", "paper_3", "paper_mixed"), 3),
     )
 }
 

@@ -15,6 +15,7 @@ In ``paper`` mode one input occurs at several corners, and a network picks the m
 argmax of one Q-vector there; :func:`decisions_of` reads that choice off Q-values.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from itertools import permutations, product
@@ -29,6 +30,7 @@ from cadqn_sb3.envs.conflict_board import (
     NEXT_NODE,
     NODE_MASK,
     configurations,
+    distances_from,
     steps_to_goal,
 )
 from cadqn_sb3.envs.conflict_game import (
@@ -68,13 +70,16 @@ def states_of(nodes: np.ndarray, targets: np.ndarray) -> np.ndarray:
 
 @dataclass
 class CountTable:
-    """Every state of the game with one robot count.
+    """Every state of the game with one robot count that a game can be in before a step:
+    a target tuple and a placement from which its goals are reachable, not the goals.
 
     :param n_robots: the count.
-    :param configs: ``(C, n)`` placements (``configurations(n)``); state ``s`` is target
-        tuple ``s // C`` with placement ``s % C``.
+    :param configs: ``(C, n)`` placements (``configurations(n)``).
     :param targets: ``(T, n, 2)`` every target tuple with distinct goals.
     :param goal_config: ``(T,)`` placement index of each target tuple's goals.
+    :param state_tuple: ``(S,)`` target tuple of each state; ``state_placement``: its placement.
+    :param state_index: ``(T * C,)`` state of target tuple ``t`` and placement ``c`` at
+        ``t * C + c``, -1 where there is none.
     :param decision: ``(S, n)`` decision index of each robot at each state.
     :param starts: ``(P,)`` states an instance can start from; ``weight``: their
         probabilities under the instance distribution; ``optimal``: their best returns.
@@ -84,6 +89,9 @@ class CountTable:
     configs: np.ndarray
     targets: np.ndarray
     goal_config: np.ndarray
+    state_tuple: np.ndarray
+    state_placement: np.ndarray
+    state_index: np.ndarray
     decision: np.ndarray
     starts: np.ndarray
     weight: np.ndarray
@@ -92,8 +100,8 @@ class CountTable:
     def successor(self, states: np.ndarray, joint: np.ndarray) -> np.ndarray:
         """The state after each of ``states`` when its robots play ``joint`` (``(m, n)``; a
         move off the board is a STAY), or :data:`COLLIDED` / :data:`SOLVED`."""
-        tuples, placements = np.divmod(states, len(self.configs))
-        before = self.configs[placements]
+        tuples = self.state_tuple[states]
+        before = self.configs[self.state_placement[states]]
         moved = NEXT_NODE[before, joint]
         after = np.where(moved < 0, before, moved)
         vertex = (after[:, :, None] == after[:, None, :]).sum(axis=(1, 2)) > self.n_robots
@@ -101,7 +109,8 @@ class CountTable:
         swap = (swap & ~np.eye(self.n_robots, dtype=bool)).any(axis=(1, 2))
         placement = _placement_index(after, self.n_robots)
         solved = placement == self.goal_config[tuples]
-        return np.where(vertex | swap, COLLIDED, np.where(solved, SOLVED, tuples * len(self.configs) + placement))
+        state = self.state_index[tuples * len(self.configs) + np.maximum(placement, 0)]
+        return np.where(vertex | swap, COLLIDED, np.where(solved, SOLVED, state))
 
 
 def _placement_index(nodes: np.ndarray, n: int) -> np.ndarray:
@@ -167,33 +176,13 @@ class ExactGames:
         return len(self.decision_corner)
 
     def trajectories(
-        self, actions: np.ndarray, n: int, starts: np.ndarray | None = None, policy: np.ndarray | None = None
+        self, actions: np.ndarray, n: int, starts: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Play ``starts`` (positions in ``tables[n].starts``; default all) greedily.
-
-        :param actions: ``(D,)`` one action per decision, or ``(B, D)``: B policies, and then
-            ``policy[k]`` says which one start ``k`` plays.
-
-        Returns ``(visited, outcome, steps)``: ``(P, max_steps)`` the state before each step
-        (-1 once the game is over), each start's :data:`COLLIDED` / :data:`SOLVED` /
-        :data:`TRUNCATED`, and the number of steps played.
-        """
+        """Play ``starts`` (positions in ``tables[n].starts``; default all) with every robot
+        on ``actions`` (one per decision); see :func:`walk` for what is returned."""
         table = self.tables[n]
-        cur = table.starts.copy() if starts is None else table.starts[starts]
-        actions = np.atleast_2d(actions)
-        policy = np.zeros(len(cur), dtype=np.int64) if policy is None else policy
-        visited = np.full((len(cur), self.max_steps), -1)
-        steps = np.zeros(len(cur), dtype=np.int64)
-        for t in range(self.max_steps):
-            live = np.flatnonzero(cur >= 0)
-            if not len(live):
-                break
-            states = cur[live]
-            visited[live, t] = states
-            steps[live] += 1
-            cur[live] = table.successor(states, actions[policy[live][:, None], table.decision[states]])
-        outcome = np.where(cur >= 0, TRUNCATED, cur)
-        return visited, outcome, steps
+        first = table.starts if starts is None else table.starts[starts]
+        return walk(first, lambda states, _: table.successor(states, actions[table.decision[states]]), self.max_steps)
 
     def score(self, actions: np.ndarray, n: int) -> ExactScore:
         """The exact expected results of count ``n`` under ``actions``."""
@@ -211,6 +200,32 @@ class ExactGames:
         )
 
 
+Step = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def walk(first: np.ndarray, step: Step, max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Play games from states ``first`` until they end or ``max_steps`` steps have passed.
+
+    :param step: ``step(states, rows)``: the successor (a state, :data:`COLLIDED` or
+        :data:`SOLVED`) of the live games ``rows``, now at ``states``.
+
+    Returns ``(visited, outcome, steps)``: ``(P, max_steps)`` the state before each step
+    (-1 once the game is over), each game's :data:`COLLIDED` / :data:`SOLVED` /
+    :data:`TRUNCATED`, and the number of steps played.
+    """
+    cur = np.array(first, dtype=np.int64)
+    visited = np.full((len(cur), max_steps), -1)
+    steps = np.zeros(len(cur), dtype=np.int64)
+    for t in range(max_steps):
+        live = np.flatnonzero(cur >= 0)
+        if not len(live):
+            break
+        visited[live, t] = cur[live]
+        steps[live] += 1
+        cur[live] = step(cur[live], live)
+    return visited, np.where(cur >= 0, TRUNCATED, cur), steps
+
+
 def episode_returns(outcome: np.ndarray, steps: np.ndarray, collision_reward: float = COLLISION_REWARD) -> np.ndarray:
     """The undiscounted return of games that ended with ``outcome`` after ``steps`` steps."""
     last = np.where(outcome == COLLIDED, collision_reward, np.where(outcome == SOLVED, SUCCESS_REWARD, STEP_REWARD))
@@ -225,21 +240,25 @@ def _enumerate(n: int, obs_mode: str) -> tuple[np.ndarray, dict]:
     targets = np.array(target_tuples, dtype=np.int64)  # (T, n, 2)
     index = {c: k for k, c in enumerate(configurations(n))}
     goal_config = np.array([index[tuple(goal_node(x) for x in t)] for t in target_tuples])
-    nodes = np.tile(configs, (len(targets), 1))
-    states = states_of(nodes, np.repeat(targets, len(configs), axis=0))
-    masks = NODE_MASK[nodes]
-    keys = np.concatenate([network_input(states, masks, obs_mode), nodes[:, :, None].astype(np.float32)], axis=-1)
-    starts, weight, optimal = [], [], []
-    for t, g in enumerate(goal_config):
-        goals = tuple(configs[g].tolist())
-        for c, start in enumerate(configurations(n)):
-            if goals in goal_choices(start):
-                starts.append(t * len(configs) + c)
-                weight.append(1.0 / (len(configs) * len(goal_choices(start)) * len(CLOCKWISE) ** n))
-                optimal.append(SUCCESS_REWARD + STEP_REWARD * (steps_to_goal(start, goals) - 1))
+    # the placements a game with goals g can be in before a step: every one g is reachable from, but g
+    before = {g: [index[c] for c in sorted(distances_from(configurations(n)[g])) if c != configurations(n)[g]]
+              for g in set(goal_config.tolist())}
+    state_tuple = np.concatenate([np.full(len(before[g]), t) for t, g in enumerate(goal_config)])
+    state_placement = np.concatenate([before[g] for g in goal_config]).astype(np.int64)
+    state_index = np.full(len(targets) * len(configs), -1)
+    state_index[state_tuple * len(configs) + state_placement] = np.arange(len(state_tuple))
+    nodes = configs[state_placement]
+    states = states_of(nodes, targets[state_tuple])
+    keys = np.concatenate([network_input(states, NODE_MASK[nodes], obs_mode), nodes[:, :, None].astype(np.float32)], axis=-1)
+    # every such state is a start: P(start) * P(goals | start) * P(targets | goals)
+    start = [configurations(n)[c] for c in state_placement]
+    goals = [configurations(n)[goal_config[t]] for t in state_tuple]
+    weight = np.array([1.0 / (len(configs) * len(goal_choices(c)) * len(CLOCKWISE) ** n) for c in start])
+    optimal = np.array([SUCCESS_REWARD + STEP_REWARD * (steps_to_goal(c, g) - 1) for c, g in zip(start, goals)])
     pieces = {
-        "configs": configs, "targets": targets, "goal_config": goal_config,
-        "starts": np.array(starts), "weight": np.array(weight), "optimal": np.array(optimal),
+        "configs": configs, "targets": targets, "goal_config": goal_config, "state_tuple": state_tuple,
+        "state_placement": state_placement, "state_index": state_index,
+        "starts": np.arange(len(state_tuple)), "weight": weight, "optimal": optimal,
     }
     return keys, pieces
 

@@ -12,7 +12,8 @@ Rounds of
    (:func:`~cadqn_sb3.training.exact_play.decisions_of`);
 2. improve it by :class:`~cadqn_sb3.training.best_response.BestResponseSearch` sweeps,
    scored on the exact return of self-play over every instance (collisions scored with
-   ``--collision-reward``);
+   ``--collision-reward``), ``--restarts`` times in different seeded orders, keeping the
+   best;
 3. fit the *same* network to the improved choices: masked cross-entropy of its outputs,
    as logits, over the available actions at every (input, corner) decision, until its
    masked argmax makes every choice (or ``--fit-steps`` run out);
@@ -50,7 +51,10 @@ class FineTuneConfig:
 
     :param collision_reward: the reward a collision is scored with in the search (the
         game's own is −1; a harsher one trades solved games for collision-free ones).
-    :param max_sweeps: search sweeps per round at most (a round ends early once a sweep
+    :param restarts: searches per round, each from the network's greedy policy with its
+        own seeded sweep order; the one with the best objective wins (coordinate ascent
+        ends in different local optima for different orders).
+    :param max_sweeps: sweeps per search at most (a search ends early once a sweep
         changes nothing).
     :param rounds: search-then-fit rounds at most.
     :param fit_steps: full-batch Adam steps per fit at most.
@@ -60,6 +64,7 @@ class FineTuneConfig:
     """
 
     collision_reward: float = -10.0
+    restarts: int = 8
     max_sweeps: int = 20
     rounds: int = 3
     fit_steps: int = 5000
@@ -70,11 +75,12 @@ class FineTuneConfig:
 
 @dataclass
 class RoundRecord:
-    """One search-then-fit round: the search's objective before and after, its sweeps,
+    """One search-then-fit round: the objective of the network's policy and of each
+    search's result (the best one is fitted), the sweeps and changes of the best search,
     the choices the fit missed, and the exact scores of the network afterwards."""
 
     objective_before: float
-    objective_after: float
+    objectives: list[float]
     sweeps: int
     changed: int
     fit_steps: int
@@ -127,37 +133,45 @@ def fit_network(q_net, games: ExactGames, actions: np.ndarray, steps: int, learn
     return step, misses()
 
 
+def search(games: ExactGames, start: np.ndarray, config: FineTuneConfig, rng: np.random.Generator, bar) -> BestResponseSearch:
+    """Sweep from ``start`` until nothing changes (or ``config.max_sweeps``); the search."""
+    found = BestResponseSearch(games, start, config.collision_reward)
+    for _ in range(config.max_sweeps):
+        bar.reset()
+        changed = found.sweep(rng, bar.update)
+        bar.set_postfix(changed=changed, objective=f"{found.objective():.4f}")
+        if not changed:
+            break
+    return found
+
+
 def fine_tune(model, config: FineTuneConfig, games: ExactGames | None = None, progress: bool = True) -> list[RoundRecord]:
     """Fine-tune ``model`` (an SB3 DQN with a ``ConflictPolicy``) in place; the rounds' records."""
     import torch as th
     from tqdm.auto import tqdm
 
     th.manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
+    streams = iter(np.random.SeedSequence(config.seed).spawn(config.rounds * config.restarts))
     games = games or ExactGames(obs_mode_of(model), counts=config.counts)
     q_net = model.policy.q_net.q_net
     records = []
     for r in range(config.rounds):
         greedy = decisions_of(games, network_q(q_net, games.inputs))
-        search = BestResponseSearch(games, greedy, config.collision_reward)
-        before, sweeps, changed = search.objective(), 0, 0
-        with tqdm(total=len(search.options), desc=f"round {r + 1} sweep 1", disable=not progress, leave=False) as bar:
-            while sweeps < config.max_sweeps:
-                bar.reset()
-                bar.set_description(f"round {r + 1} sweep {sweeps + 1}")
-                n = search.sweep(rng, bar.update)
-                sweeps += 1
-                changed += n
-                bar.set_postfix(changed=n, objective=f"{search.objective():.4f}")
-                if not n:
-                    break
-        steps, missed = fit_network(q_net, games, search.actions, config.fit_steps, config.learning_rate)
+        before = BestResponseSearch(games, greedy, config.collision_reward).objective()
+        found = []
+        with tqdm(total=len(games.inputs), disable=not progress, leave=False) as bar:
+            for k in range(config.restarts):
+                bar.set_description(f"round {r + 1} search {k + 1}/{config.restarts}")
+                found.append(search(games, greedy, config, np.random.default_rng(next(streams)), bar))
+        best = max(found, key=BestResponseSearch.objective)
+        changed = int((best.actions != greedy).sum())
+        steps, missed = fit_network(q_net, games, best.actions, config.fit_steps, config.learning_rate)
         fitted = decisions_of(games, network_q(q_net, games.inputs))
         scores = [asdict(games.score(fitted, n)) for n in config.counts]
-        records.append(RoundRecord(before, search.objective(), sweeps, changed, steps, missed, scores))
+        records.append(RoundRecord(before, [f.objective() for f in found], best.sweeps, changed, steps, missed, scores))
         if progress:
-            print(f"round {r + 1}: objective {before:.4f} -> {search.objective():.4f} in {sweeps} sweeps "
-                  f"({changed} inputs changed); fit {steps} steps, {missed} choices missed; " + score_line(scores))
+            print(f"round {r + 1}: objective {before:.4f} -> {best.objective():.4f} (best of {config.restarts} searches, "
+                  f"{changed} choices changed); fit {steps} steps, {missed} choices missed; " + score_line(scores))
         if not changed and not missed:
             break
     model.policy.q_net_target.load_state_dict(model.policy.q_net.state_dict())
@@ -176,6 +190,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("-f", "--folder", type=Path, required=True, help="where best_model.zip and fine_tune.json go")
     parser.add_argument("--seed", type=int, default=defaults.seed)
     parser.add_argument("--collision-reward", type=float, default=defaults.collision_reward)
+    parser.add_argument("--restarts", type=int, default=defaults.restarts)
     parser.add_argument("--max-sweeps", type=int, default=defaults.max_sweeps)
     parser.add_argument("--rounds", type=int, default=defaults.rounds)
     parser.add_argument("--fit-steps", type=int, default=defaults.fit_steps)
@@ -184,7 +199,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not args.model.is_file():
         parser.error(f"checkpoint not found: {args.model}")
-    for name in ("max_sweeps", "rounds", "fit_steps"):
+    for name in ("restarts", "max_sweeps", "rounds", "fit_steps"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if not (args.learning_rate > 0 and args.collision_reward < 0 and args.seed >= 0):
@@ -199,7 +214,9 @@ def main(argv: list[str] | None = None) -> int:
     from stable_baselines3 import DQN
 
     th.set_num_threads(1)
-    config = FineTuneConfig(args.collision_reward, args.max_sweeps, args.rounds, args.fit_steps, args.learning_rate, args.seed)
+    config = FineTuneConfig(
+        args.collision_reward, args.restarts, args.max_sweeps, args.rounds, args.fit_steps, args.learning_rate, args.seed
+    )
     try:
         model = DQN.load(args.model, device="cpu")
         obs_mode_of(model)

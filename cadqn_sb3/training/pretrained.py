@@ -1,9 +1,9 @@
 """Package the curriculum's rl-zoo runs as the shipped pretrained policies.
 
 ``python -m cadqn_sb3.training.pretrained --logs logs/curriculum --out cadqn_sb3/pretrained``
-(run by ``make train`` after ``scripts/train_curriculum.sh``) writes, for each policy
-``conflict_paper``, ``conflict_extended`` and ``conflict_free``, a folder with the best SB3
-checkpoint (``model.zip``), the zoo config and arguments it was trained with, the
+(run by ``make train`` after ``scripts/train_curriculum.sh``) writes, for each shipped policy
+(:data:`~cadqn_sb3.portable.shipped.SHIPPED`), a folder with its SB3 checkpoint
+(``model.zip``: the last rl-zoo stage's best model, or the fine-tune's result), the zoo config and arguments it was trained with, the
 training curve over all curriculum stages (``training_curve.png``), the ``cadqn
 evaluate`` report on 10,000 instances per robot count (``evaluation.json`` and ``.txt``),
 the exported portable policy (``policy.json`` + ``policy.npz`` + ``policy.onnx``) and
