@@ -110,6 +110,14 @@ def test_cadqn_evaluate_bad_input_is_one_line(curriculum, args, words):
 
 
 def test_packaging_writes_every_shipped_file(curriculum):
+    # the curriculum's last stage, as scripts/train_curriculum.sh runs it (tiny budget)
+    tuned = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.training.fine_tune", str(run_dir(curriculum, "paper_mixed") / "best_model.zip"),
+         "-f", "logs/paper_fine_tune", "--seed", "0", "--restarts", "1", "--max-sweeps", "1", "--rounds", "1",
+         "--fit-steps", "50"],
+        cwd=curriculum, capture_output=True, text=True, timeout=600, check=False,
+    )
+    assert tuned.returncode == 0, tuned.stderr[-3000:]
     out = subprocess.run(
         [sys.executable, "-m", "cadqn_sb3.training.pretrained", "--logs", "logs", "--out", "pretrained",
          "--only", "conflict_paper", "--episodes", "20"],
@@ -131,3 +139,6 @@ def test_packaging_writes_every_shipped_file(curriculum):
     assert [s["episodes"] for s in report["scores"]] == [20, 20, 20]
     provenance = json.loads((folder / "provenance.json").read_text())
     assert [s["stage"] for s in provenance["stages"]] == ["paper_2", "paper_3", "paper_mixed"]
+    # the fine-tune's network ships, and its record is in the provenance
+    assert (folder / "model.zip").read_bytes() == (curriculum / "logs" / "paper_fine_tune" / "best_model.zip").read_bytes()
+    assert provenance["fine_tune"]["config"]["restarts"] == 1

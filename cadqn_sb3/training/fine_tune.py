@@ -159,7 +159,7 @@ def fine_tune(model, config: FineTuneConfig, games: ExactGames | None = None, pr
         greedy = decisions_of(games, network_q(q_net, games.inputs))
         before = BestResponseSearch(games, greedy, config.collision_reward).objective()
         found = []
-        with tqdm(total=len(games.inputs), disable=not progress, leave=False) as bar:
+        with tqdm(total=len(games.inputs), disable=not progress, leave=False, mininterval=1.0) as bar:
             for k in range(config.restarts):
                 bar.set_description(f"round {r + 1} search {k + 1}/{config.restarts}")
                 found.append(search(games, greedy, config, np.random.default_rng(next(streams)), bar))

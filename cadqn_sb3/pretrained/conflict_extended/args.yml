@@ -27,7 +27,7 @@
   - - log_folder
     - logs/curriculum/extended_mixed
   - - log_interval
-    - -1
+    - 200
   - - max_total_trials
     - null
   - - n_eval_envs
@@ -45,7 +45,7 @@
   - - no_optim_plots
     - false
   - - num_threads
-    - -1
+    - 1
   - - optimization_log_path
     - null
   - - optimize_hyperparameters

@@ -26,6 +26,8 @@
     - lin_1e-3
   - - learning_starts
     - 1000
+  - - monitor_kwargs
+    - dict(info_keywords=('is_success',))
   - - n_timesteps
     - 40000.0
   - - policy

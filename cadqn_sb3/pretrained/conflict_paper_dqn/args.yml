@@ -1,0 +1,95 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - dqn
+  - - conf_file
+    - zoo_configs/dqn.yml
+  - - device
+    - auto
+  - - env
+    - CADQN-Conflict-v0
+  - - env_kwargs
+    - n_robots:
+      - 2
+      - 3
+      - 4
+      obs_mode: paper
+  - - eval_env_kwargs
+    - null
+  - - eval_episodes
+    - 300
+  - - eval_freq
+    - 5000
+  - - gym_packages
+    - - cadqn_sb3
+  - - hyperparams
+    - exploration_fraction: 0.1
+      exploration_initial_eps: 0.2
+      replay_buffer_kwargs:
+        gamma: 0.9
+        n_steps: 20
+  - - log_folder
+    - logs/curriculum/paper_mixed
+  - - log_interval
+    - 200
+  - - max_total_trials
+    - null
+  - - n_eval_envs
+    - 1
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_timesteps
+    - 200000
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - num_threads
+    - 1
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - progress
+    - false
+  - - pruner
+    - median
+  - - sampler
+    - tpe
+  - - save_freq
+    - -1
+  - - save_replay_buffer
+    - false
+  - - seed
+    - 0
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - tensorboard_log
+    - logs/curriculum/tensorboard/paper_mixed
+  - - track
+    - false
+  - - trained_agent
+    - logs/curriculum/paper_3/dqn/CADQN-Conflict-v0_1/best_model.zip
+  - - trial_id
+    - null
+  - - truncate_last_trajectory
+    - true
+  - - uuid
+    - false
+  - - vec_env
+    - dummy
+  - - verbose
+    - 1
+  - - wandb_entity
+    - null
+  - - wandb_group
+    - null
+  - - wandb_project_name
+    - sb3
+  - - wandb_tags
+    - []

@@ -1,0 +1,45 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 64
+  - - buffer_size
+    - 50000
+  - - callback
+    - - cadqn_sb3.training.SelfPlayCallback
+      - cadqn_sb3.training.EpisodeMetricsCallback
+  - - env_kwargs
+    - n_robots:
+      - 2
+      - 3
+      - 4
+      obs_mode: paper
+  - - exploration_final_eps
+    - 0.02
+  - - exploration_fraction
+    - 0.1
+  - - exploration_initial_eps
+    - 0.2
+  - - gamma
+    - 0.9
+  - - gradient_steps
+    - 1
+  - - learning_rate
+    - lin_1e-3
+  - - learning_starts
+    - 1000
+  - - monitor_kwargs
+    - dict(info_keywords=('is_success',))
+  - - n_timesteps
+    - 40000.0
+  - - policy
+    - cadqn_sb3.policies.ConflictPolicy
+  - - policy_kwargs
+    - dict(net_arch=[64, 64, 64, 64])
+  - - replay_buffer_class
+    - get_class_by_name('cadqn_sb3.training.MaskedDictReplayBuffer')
+  - - replay_buffer_kwargs
+    - gamma: 0.9
+      n_steps: 20
+  - - target_update_interval
+    - 500
+  - - train_freq
+    - 4

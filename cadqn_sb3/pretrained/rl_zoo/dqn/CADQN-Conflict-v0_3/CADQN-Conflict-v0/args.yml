@@ -1,0 +1,1 @@
+../../../../conflict_paper_dqn/args.yml
