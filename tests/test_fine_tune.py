@@ -139,7 +139,7 @@ def test_fine_tune_is_seeded(two_robots):
 
 def run_command(*args):
     return subprocess.run([sys.executable, "-m", "cadqn_sb3.training.fine_tune", *args],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, check=False)
 
 
 def test_command_writes_a_loadable_checkpoint_and_its_record(tmp_path):

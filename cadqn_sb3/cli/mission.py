@@ -111,7 +111,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed, default=0, help="mission seed: layout, starts, sensor noise; >= 0 (default: 0)")
     p.add_argument(
         "--conflict-policy", default=None, metavar="paper|extended|PATH",
-        help="conflict policy: a shipped one (paper: 12-number input, extended: 12 numbers + mask) or an exported policy .json (default: extended)",
+        help="conflict policy: a shipped one (paper: 12-number input, extended: 12 numbers + mask, paper-dqn: the "
+        "12-number DQN before its fine-tune) or an exported policy .json (default: extended)",
     )
     p.add_argument("--free-policy", default=None, metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the mission summary as JSON (default: none)")

@@ -71,7 +71,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="mission time limit, s (default: the study's: 1200 at 200x200 m, 600 or 300 at 90x90 m)")
     p.add_argument("--area", type=float, nargs=2, metavar=("W", "H"), default=None, help="search area width and height, m (default: the study's, 200 200 or 90 90)")
     p.add_argument("--conflict-policy", default=None, metavar="paper|extended|PATH",
-                   help="conflict policy: shipped (paper, extended) or an exported .json (default: extended; conflict_collisions: both shipped)")
+                   help="conflict policy: shipped (paper, extended, paper-dqn) or an exported .json "
+                   "(default: extended; conflict_collisions: paper and extended)")
     p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported .json (default: default)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a bar on stderr)")
     p.set_defaults(handler=run)
