@@ -6,10 +6,14 @@
 # the best 2-robot model (-i), then a mixed stage that draws 2, 3 or 4 robots per episode
 # continuing from the best 3-robot model, so one policy serves every count (a last stage
 # of 4 robots only forgets 2 and 3). Hyperparameters: zoo_configs/dqn.yml (8 envs each).
+# A last stage, not rl-zoo, fine-tunes the mixed stage's best network by best-response
+# policy search on the exact self-play return (python -m cadqn_sb3.training.fine_tune;
+# docs/decisions.md, "Training routes for the conflict policy"), and that network ships;
+# conflict_paper_dqn ships the paper mode's DQN stages alone, for comparison.
 #
-# The three policies are independent chains (conflict_free; paper 2 -> 3 -> mixed;
-# extended 2 -> 3 -> mixed), run at the same time, each packaged as soon as it is trained;
-# each chain's output goes to $LOGS/<policy>.log (its tail is shown if it fails). The
+# The policies are independent chains (conflict_free; paper 2 -> 3 -> mixed -> fine-tune;
+# extended likewise), run at the same time, each packaged as soon as it is trained;
+# each chain's output goes to $LOGS/<chain>.log (its tail is shown if it fails). The
 # training curves are copied to docs/figures/ too ($FIGURES).
 #
 #   LOGS=logs/curriculum SEED=0 bash scripts/train_curriculum.sh
@@ -26,7 +30,8 @@ LOGS=${LOGS:-logs/curriculum}
 SEED=${SEED:-0}
 CONFLICT=CADQN-Conflict-v0
 FREE=CADQN-ConflictFree-v0
-ONLY=${ONLY:-conflict_free conflict_paper conflict_extended}
+ONLY=${ONLY:-conflict_free conflict_paper conflict_paper_dqn conflict_extended}
+wants() { [[ " $ONLY " == *" $1 "* ]]; }
 OUT=${OUT:-cadqn_sb3/pretrained}
 FIGURES=${FIGURES:-docs/figures}
 
@@ -41,9 +46,9 @@ zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $H
 }
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
-package() {  # package POLICY: cadqn_sb3/pretrained/POLICY from its runs
+package() {  # package POLICY...: cadqn_sb3/pretrained/POLICY from its runs
   "$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out "$OUT" --seed "$SEED" \
-    --figures "$FIGURES" --only "$1"
+    --figures "$FIGURES" --only "$@"
 }
 
 free_chain() {
@@ -51,7 +56,7 @@ free_chain() {
   package conflict_free
 }
 
-conflict_chain() {  # conflict_chain MODE: paper or extended
+conflict_chain() {  # conflict_chain MODE: paper or extended (and the _dqn policy of it, if wanted)
   local mode=$1 returns="" continued
   # paper mode: Monte-Carlo returns (see zoo_configs/dqn.yml)
   if [ "$mode" = paper ]; then returns="replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"; fi
@@ -62,27 +67,31 @@ conflict_chain() {  # conflict_chain MODE: paper or extended
     --env-kwargs n_robots:3 "obs_mode:'$mode'" -i "$(best "${mode}_2" "$CONFLICT")"
   HP="$returns $continued" zoo "${mode}_mixed" --env "$CONFLICT" -n 200000 \
     --env-kwargs "n_robots:[2,3,4]" "obs_mode:'$mode'" -i "$(best "${mode}_3" "$CONFLICT")"
-  package "conflict_$mode"
+  rm -rf "$LOGS/${mode}_fine_tune"
+  "$PY" -m cadqn_sb3.training.fine_tune "$(best "${mode}_mixed" "$CONFLICT")" -f "$LOGS/${mode}_fine_tune" --seed "$SEED"
+  local policies=()
+  for p in "conflict_$mode" "conflict_${mode}_dqn"; do wants "$p" && policies+=("$p"); done
+  package "${policies[@]}"
 }
 
-mkdir -p "$LOGS"
-declare -A jobs=()
 for policy in $ONLY; do
   case $policy in
-    conflict_free) free_chain >"$LOGS/$policy.log" 2>&1 & ;;
-    conflict_paper) conflict_chain paper >"$LOGS/$policy.log" 2>&1 & ;;
-    conflict_extended) conflict_chain extended >"$LOGS/$policy.log" 2>&1 & ;;
-    *) echo "ONLY: unknown policy $policy (valid: conflict_free conflict_paper conflict_extended)" >&2; exit 2 ;;
+    conflict_free | conflict_paper | conflict_paper_dqn | conflict_extended) ;;
+    *) echo "ONLY: unknown policy $policy (valid: conflict_free conflict_paper conflict_paper_dqn conflict_extended)" >&2; exit 2 ;;
   esac
-  jobs[$policy]=$!
 done
+mkdir -p "$LOGS"
+declare -A jobs=()
+if wants conflict_free; then free_chain >"$LOGS/free.log" 2>&1 & jobs[free]=$!; fi
+if wants conflict_paper || wants conflict_paper_dqn; then conflict_chain paper >"$LOGS/paper.log" 2>&1 & jobs[paper]=$!; fi
+if wants conflict_extended; then conflict_chain extended >"$LOGS/extended.log" 2>&1 & jobs[extended]=$!; fi
 failed=0
-for policy in "${!jobs[@]}"; do
-  if wait "${jobs[$policy]}"; then
-    sed -n '/^conflict.*:$/,$p' "$LOGS/$policy.log"  # the packaged policy's evaluation table
+for chain in "${!jobs[@]}"; do
+  if wait "${jobs[$chain]}"; then
+    sed -n '/^conflict.*:$/,$p' "$LOGS/$chain.log"  # the packaged policies' evaluation tables
   else
-    echo "$policy failed; the end of $LOGS/$policy.log:" >&2
-    tail -n 30 "$LOGS/$policy.log" >&2
+    echo "the $chain chain failed; the end of $LOGS/$chain.log:" >&2
+    tail -n 30 "$LOGS/$chain.log" >&2
     failed=1
   fi
 done

@@ -1,6 +1,6 @@
 !!python/object/apply:collections.OrderedDict
 - - - batch_size
-    - 128
+    - 64
   - - buffer_size
     - 50000
   - - callback
@@ -28,8 +28,6 @@
     - 1000
   - - monitor_kwargs
     - dict(info_keywords=('is_success',))
-  - - n_envs
-    - 8
   - - n_timesteps
     - 40000.0
   - - policy
@@ -44,6 +42,4 @@
   - - target_update_interval
     - 500
   - - train_freq
-    - 1
-  - - vec_env_wrapper
-    - cadqn_sb3.training.SelfPlayVecEnv
+    - 4
