@@ -1,6 +1,6 @@
 !!python/object/apply:collections.OrderedDict
 - - - batch_size
-    - 64
+    - 128
   - - buffer_size
     - 50000
   - - callback
@@ -28,6 +28,8 @@
     - 1000
   - - monitor_kwargs
     - dict(info_keywords=('is_success',))
+  - - n_envs
+    - 8
   - - n_timesteps
     - 40000.0
   - - policy
@@ -42,4 +44,6 @@
   - - target_update_interval
     - 500
   - - train_freq
-    - 4
+    - 1
+  - - vec_env_wrapper
+    - cadqn_sb3.training.SelfPlayVecEnv

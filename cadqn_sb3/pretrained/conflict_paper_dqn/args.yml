@@ -16,7 +16,7 @@
   - - eval_env_kwargs
     - null
   - - eval_episodes
-    - 300
+    - 1000
   - - eval_freq
     - 5000
   - - gym_packages
@@ -34,7 +34,7 @@
   - - max_total_trials
     - null
   - - n_eval_envs
-    - 1
+    - 20
   - - n_evaluations
     - null
   - - n_jobs
