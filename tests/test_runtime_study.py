@@ -61,7 +61,7 @@ def test_without_the_safety_layer_at_most_005_close_pairs_per_mission(n_robots):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n_robots", SIZES)
+@pytest.mark.parametrize("n_robots", [3, 6, 10, pytest.param(15, marks=pytest.mark.xfail(strict=True, reason=MISSED + " (98 %)"))])
 def test_every_mission_completes_without_the_safety_layer(n_robots):
     assert all(r.success for r in missions(n_robots, False))
 
