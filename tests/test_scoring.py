@@ -78,7 +78,7 @@ def test_default_teammates_score_something_else(model):
     # The default teammates follow the solver's joint plan, re-planned each step on the
     # assumption that the presented robot plays its part; the policy's robot does not
     # always, and the two drift apart. The shipped 12-number policy solves every 4-robot
-    # game playing all robots, fewer beside solver teammates (91 % for the issue-13 retrain).
+    # game playing all robots, fewer beside solver teammates (91.3 % for the fine-tuned policy).
     self_play = zoo_style_score(model, 4, self_play=True)
     solver = zoo_style_score(model, 4, self_play=False)
     assert self_play[1] == 1.0 and solver[1] < 0.95
