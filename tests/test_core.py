@@ -17,6 +17,7 @@ from cadqn_sb3.core import (
     MOVES,
     N_ACTIONS,
     Action,
+    collide,
     collision_pairs,
     conflict_free_state,
     conflict_state,
@@ -272,6 +273,17 @@ def test_collision_pairs(before, actions, pairs):
     after = step(before, actions)
     assert collision_pairs(np.array(before), after) == pairs
     assert has_collision(np.array(before), after) is bool(pairs)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(2, 4).flatmap(lambda n: st.tuples(
+    st.lists(st.lists(st.integers(0, 3), min_size=n, max_size=n, unique=True), min_size=1, max_size=6),
+    st.lists(st.lists(st.integers(0, 3), min_size=n, max_size=n), min_size=6, max_size=6),
+)))
+def test_the_batched_collision_rule_is_the_scalar_one(steps):
+    befores, afters = steps
+    before, after = np.array(befores), np.array(afters[: len(befores)])
+    assert collide(before, after).tolist() == [has_collision(b.tolist(), a.tolist()) for b, a in zip(before, after)]
 
 
 def test_collision_pairs_accept_lists():

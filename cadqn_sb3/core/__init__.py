@@ -5,7 +5,7 @@ numpy only; a robot must see in deployment exactly what it saw in training.
 """
 
 from cadqn_sb3.core.actions import ACTION_NAMES, MOVES, N_ACTIONS, Action
-from cadqn_sb3.core.collisions import collision_pairs, has_collision
+from cadqn_sb3.core.collisions import collide, collision_pairs, has_collision
 from cadqn_sb3.core.encoding import (
     CLOCKWISE,
     CONFLICT_STATE_SIZE,
@@ -26,6 +26,7 @@ __all__ = [
     "MOVES",
     "N_ACTIONS",
     "Action",
+    "collide",
     "collision_pairs",
     "conflict_free_state",
     "conflict_state",

@@ -42,3 +42,13 @@ def has_collision(before: Positions, after: Positions) -> bool:
     if len(set(a)) < len(a):
         return True
     return any(a[i] == b[j] and a[j] == b[i] for i in range(len(a)) for j in range(i + 1, len(a)))
+
+
+def collide(before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """``(m,)`` bool: whether any two robots collide in each of ``m`` steps at once, the
+    rule of :func:`has_collision` for ``(m, n)`` integer node identities."""
+    before, after = np.asarray(before), np.asarray(after)
+    n = before.shape[1]
+    vertex = (after[:, :, None] == after[:, None, :]).sum(axis=(1, 2)) > n
+    swap = (after[:, :, None] == before[:, None, :]) & (after[:, None, :] == before[:, :, None])
+    return vertex | (swap & ~np.eye(n, dtype=bool)).any(axis=(1, 2))

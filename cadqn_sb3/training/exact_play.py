@@ -22,7 +22,7 @@ from itertools import permutations, product
 
 import numpy as np
 
-from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE
+from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, collide
 from cadqn_sb3.core.observation import check_obs_mode, network_input
 from cadqn_sb3.envs.conflict_board import (
     MAX_ROBOTS,
@@ -104,13 +104,10 @@ class CountTable:
         before = self.configs[self.state_placement[states]]
         moved = NEXT_NODE[before, joint]
         after = np.where(moved < 0, before, moved)
-        vertex = (after[:, :, None] == after[:, None, :]).sum(axis=(1, 2)) > self.n_robots
-        swap = (after[:, :, None] == before[:, None, :]) & (after[:, None, :] == before[:, :, None])
-        swap = (swap & ~np.eye(self.n_robots, dtype=bool)).any(axis=(1, 2))
         placement = _placement_index(after, self.n_robots)
         solved = placement == self.goal_config[tuples]
         state = self.state_index[tuples * len(self.configs) + np.maximum(placement, 0)]
-        return np.where(vertex | swap, COLLIDED, np.where(solved, SOLVED, state))
+        return np.where(collide(before, after), COLLIDED, np.where(solved, SOLVED, state))
 
 
 def _placement_index(nodes: np.ndarray, n: int) -> np.ndarray:
