@@ -121,7 +121,7 @@ class MissionEnv(gym.Env):
         return self._last, rewards[me], bool(terms[me]), bool(truncs[me]), info
 
     def _info(self, info: dict) -> dict:
-        return info | {"robot": self.swarm.possible_agents.index(self.agent)}
+        return info | {"robot": self.swarm.robot_of[self.agent]}
 
     def action_masks(self) -> np.ndarray:
         """Boolean ``(5,)`` mask of the presented robot's available moves."""

@@ -135,6 +135,8 @@ class SwarmMission(ParallelEnv):
         self.render_mode = render_mode
         self.shared_reward = bool(shared_reward)
         self.possible_agents = [f"robot_{i}" for i in range(cfg.n_robots)]
+        #: agent name -> robot index
+        self.robot_of = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self.fields = observation_fields(cfg.grid_size)
         size = self.fields["action_mask"].stop
@@ -182,7 +184,7 @@ class SwarmMission(ParallelEnv):
             act = actions[agent]
             if not self.action_spaces[agent].contains(act):
                 raise ValueError(f"action for {agent} must be in Discrete(5) (0..4), got {act!r}")
-            moves[self.possible_agents.index(agent)] = int(act)
+            moves[self.robot_of[agent]] = int(act)
         m = self.mission
         m.command(self.planner.commands(self._obs, self._plans, moves))
         visits, onsets, pairs, start = len(m.targets.visits), m.close_onsets.copy(), m.collisions, m.time
@@ -193,7 +195,7 @@ class SwarmMission(ParallelEnv):
         if not m.done:
             self._decide()
         agents, success, alive = self.agents, m.completion is not None, m.robots.alive
-        index = {a: self.possible_agents.index(a) for a in agents}
+        index = self.robot_of
         terminations = {a: success or not alive[index[a]] for a in agents}
         truncations = {a: m.done and not success for a in agents}
         observations, infos = self._observations(agents), self._infos(agents)
@@ -219,12 +221,12 @@ class SwarmMission(ParallelEnv):
     # -- what the agents see -------------------------------------------------------
 
     def _observations(self, agents: list[str]) -> dict[str, np.ndarray]:
-        return {a: self.observe_robot(self.possible_agents.index(a)) for a in agents}
+        return {a: self.observe_robot(self.robot_of[a]) for a in agents}
 
     def _infos(self, agents: list[str]) -> dict[str, dict]:
         out = {}
         for a in agents:
-            k = self.possible_agents.index(a)
+            k = self.robot_of[a]
             plan = self._plans.get(k) if not self.mission.done else None
             out[a] = {
                 "action_mask": self._mask(plan).astype(np.int8),

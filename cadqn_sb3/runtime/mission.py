@@ -252,7 +252,6 @@ class Mission:
         """Pairs of operational robots closer than the safety distance (each approach
         once; ``close_onsets`` counts them per robot) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
         counts them from the trace."""
-        alive = self.robots.alive
         self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
         d2 = np.where(self._operational_pairs(), self._pairs[1], np.inf)
         if self._n_alive > 1:
