@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime import MissionConfig
 from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, pi_velocity, turn, wrap_angle
-from cadqn_sb3.runtime.safety import SafetyLayer, guard_distance
+from cadqn_sb3.runtime.safety import SafetyLayer
 from cadqn_sb3.runtime.sensors import StillnessTracker, sense_targets
 from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
 
@@ -20,7 +20,7 @@ def step(state: RobotStates, waypoints: np.ndarray, safety: SafetyLayer | None =
     """One control step toward fixed waypoints (reference = waypoint, no feed-forward)."""
     psi_d, command = command_heading(state, pi_velocity(state, waypoints, np.zeros_like(waypoints), LIMITS))
     if safety is not None:
-        psi_d = safety.deflect(state.position, psi_d, state.alive & (command > 1e-6))
+        psi_d = safety.deflect(state.position, psi_d, np.where(state.alive, np.minimum(command, LIMITS.v_max) * LIMITS.dt, 0.0))
     turn(state, psi_d, LIMITS)
     speed = drive_speed(state, psi_d, command, LIMITS)
     if safety is not None:
@@ -68,7 +68,7 @@ def test_the_safety_layer_never_lets_robots_closer_than_the_safety_distance(seed
     rng = np.random.default_rng(seed)
     safe = 2.0
     state = RobotStates.at(start_positions(rng, n, 15.0, safe), rng.uniform(-np.pi, np.pi, n))
-    layer = SafetyLayer(guard_distance(safe, LIMITS.v_max, LIMITS.dt))
+    layer = SafetyLayer(safe, LIMITS.v_max, LIMITS.dt)
     waypoints = state.position[rng.permutation(n)]
     for k in range(150):
         if k % 20 == 0:
@@ -80,9 +80,46 @@ def test_the_safety_layer_never_lets_robots_closer_than_the_safety_distance(seed
         assert d.min() >= safe - 1e-9
 
 
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(2, 8), spread=st.floats(2.5, 12.0))
+def test_one_capped_step_never_breaks_the_safety_distance(seed, n, spread):
+    """From any placement at least the safety distance apart (many pairs just outside
+    it), any headings and any speeds up to v_max: after the layer's cap, one step
+    leaves every pair at least the safety distance apart; the cap only lowers speeds."""
+    rng = np.random.default_rng(seed)
+    safe = 2.0
+    pos = rng.uniform(0, spread, (n, 2))
+    keep = [0]
+    for i in range(1, n):
+        if all(np.hypot(*(pos[i] - pos[j])) >= safe for j in keep):
+            keep.append(i)
+    state = RobotStates.at(pos[keep], rng.uniform(-np.pi, np.pi, len(keep)))
+    speed = rng.uniform(0, LIMITS.v_max, len(keep)) * (rng.uniform(size=len(keep)) > 0.2)
+    layer = SafetyLayer(safe, LIMITS.v_max, LIMITS.dt)
+    capped = layer.limit(state.position, state.heading, speed)
+    assert np.all(capped <= speed) and np.all(capped >= 0)
+    advance(state, capped, LIMITS)
+    d = np.hypot(*(state.position[:, None] - state.position[None]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() >= safe - 1e-9
+    assert layer.slowdowns == int((capped < speed).sum()) == layer.interventions
+
+
+def test_a_robot_far_from_its_neighbours_is_left_alone():
+    """Beyond the guard distance the layer changes nothing, and robots in formation
+    4.5 m apart moving together at cruise speed are not slowed."""
+    layer = SafetyLayer(2.0, LIMITS.v_max, LIMITS.dt)
+    pos = np.array([[0.0, 0.0], [4.5, 0.0], [9.0, 0.0]])
+    heading = np.zeros(3)
+    speed = np.full(3, 8.0)
+    assert layer.limit(pos, heading, speed).tolist() == speed.tolist()
+    assert layer.deflect(pos, heading, speed * LIMITS.dt).tolist() == heading.tolist()
+    assert layer.interventions == 0
+
+
 def test_two_robots_meeting_head_on_pass_each_other():
     state = RobotStates.at(np.array([[0.0, 0.0], [30.0, 0.0]]), np.array([0.0, np.pi]))
-    layer = SafetyLayer(guard_distance(2.0, LIMITS.v_max, LIMITS.dt))
+    layer = SafetyLayer(2.0, LIMITS.v_max, LIMITS.dt)
     goals = np.array([[30.0, 0.0], [0.0, 0.0]])
     for _ in range(200):
         step(state, goals, layer)
@@ -109,10 +146,10 @@ def test_the_hale_is_capped_at_the_search_pace_and_stays_in_its_bounds():
 
 def test_the_safety_deflection_does_not_leave_the_allowed_region():
     """A robot at the region's edge pointed at a neighbour is not deflected outward."""
-    layer = SafetyLayer(guard_distance(2.0, LIMITS.v_max, LIMITS.dt))
+    layer = SafetyLayer(2.0, LIMITS.v_max, LIMITS.dt)
     pos = np.array([[0.5, 10.0], [4.0, 10.0]])
     lo, hi = np.full((2, 2), 0.5), np.full((2, 2), 89.5)
-    psi = layer.deflect(pos, np.array([0.0, np.pi]), np.array([True, True]), lo, hi, LIMITS.v_max * LIMITS.dt)
+    psi = layer.deflect(pos, np.array([0.0, np.pi]), np.full(2, LIMITS.v_max * LIMITS.dt), lo, hi, LIMITS.v_max * LIMITS.dt)
     assert np.cos(psi[0]) >= -1e-9  # never a heading with a westward (outward) part
 
 

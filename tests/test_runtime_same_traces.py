@@ -42,14 +42,14 @@ CASES: dict[str, tuple[dict, int]] = {
 PLATFORM = "e7c35e4313eda9af"
 #: The digests the code gave when the lock was set (greedy double policies).
 DIGESTS = {
-    "3-safety-off": "45b87247b11be3a2dff389fe275bf2f873985a96b833409197b595e702a52c71",
-    "6-safety-on": "946916200a4111a93b564ace8117d7ba38bfa95538b6e95392eea52e49df4daf",
-    "15-safety-off": "9529b32898a501ca42acb8a19e84726f507b16ee87fff5761b3eaf1a1983803e",
-    "10-faults": "5de8818f93a699ae9a3a49033dd4fc65bd0675285956fda386147f5becda814e",
-    "6-right-of-way-all": "236288ffe5164996f737e42a6d3f43cccb670138dd8b37d52f7e55a875a4754f",
-    "6-right-of-way-mutual": "717df294a4bd12c650964981f1baccf005782384ad9a1b95c8d14a1b7bd1d5d6",
-    "6-coalition": "107935612403b34ec456b0e24cd971d98c64d0df24045eca18c5601bd762a061",
-    "6-spread": "ec8c366937aa83076a21eb6d821e40b37405d4af3c633e8c00be2c66af076ff3",
+    "3-safety-off": "7cda9e52c28b3f1d25c403f7a1d86bb3b484871485e930813e727dca0ba1cc6c",
+    "6-safety-on": "101977e6812f5e2bf146b84220f0463d8f2880018bb96597fa87dad8fe8fbfcf",
+    "15-safety-off": "ed4eed5d505275553adf54a7d79192d54987af2fc3d7b38f76e49c4359432a5d",
+    "10-faults": "816eea8c1d8726f8ed2f280ca161eb5f71470aa133af6aacfc1a940b1632d1de",
+    "6-right-of-way-all": "6ffb60accb0f0d2e43d0335bceba447d8fe89d218bdd7e097390a7acc2843b59",
+    "6-right-of-way-mutual": "59ebc6b66790525ac90253b71e7027720121964aa947b11e6fd710b650ada7ab",
+    "6-coalition": "c94b85fd8fe5a57a7e37f1f756b46d88e480499fa6977553893adbe54c6d2179",
+    "6-spread": "ef3c0399da29a8d6b92259e5b0dfe9de5d17b6bea2ce09a8447dc3913ac13e1b",
 }
 
 

@@ -95,7 +95,7 @@ class Mission:
         inset = np.minimum(cfg.grid_half_extent + GRID_INSET, np.asarray(cfg.area, float) / 2)
         self.hale = Hale(self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset))
         self.hale_watch = StillnessTracker(1, self.robots.position, FAIL_DETECT_TIME)
-        self.safety = SafetyLayer(cfg.guard) if cfg.safety else None
+        self.safety = SafetyLayer(cfg.safety_distance, cfg.v_max, cfg.dt) if cfg.safety else None
         self.fail_at = sorted((float(t), int(r)) for r, t in cfg.fail)
         self.step_index = 0
         self.time = 0.0
@@ -179,7 +179,8 @@ class Mission:
         psi_d, command = command_heading(robots, velocity)
         guarded = self.safety.guarded(robots.position, self._pairs) if self.safety is not None else None
         if self.safety is not None:
-            psi_d = self.safety.deflect(robots.position, psi_d, robots.alive & (command > 1e-6), lo, hi, cfg.v_max * cfg.dt, guarded)
+            step = np.where(robots.alive, np.minimum(command, cfg.v_max) * cfg.dt, 0.0)
+            psi_d = self.safety.deflect(robots.position, psi_d, step, lo, hi, cfg.v_max * cfg.dt, guarded)
         turn(robots, psi_d, cfg.motion)
         speed = drive_speed(robots, psi_d, command, cfg.motion)
         if self.safety is not None:
@@ -299,7 +300,8 @@ class Mission:
             collisions=self.collisions,
             min_separation=self.min_separation,
             deflections=self.safety.deflections if self.safety else 0,
-            holds=self.safety.holds if self.safety else 0,
+            slowdowns=self.safety.slowdowns if self.safety else 0,
+            interventions=self.safety.interventions if self.safety else 0,
             robot_steps=self.robot_steps,
             distance=self.distance.copy(),
             decisions=self.planner.decisions,

@@ -17,8 +17,9 @@ class MissionResult:
     time limit); ``neutralised_at`` holds each target's time (NaN if never); ``visits`` the
     counted visits ``(time, target, robot)`` in order; ``collisions`` counts pairs of operational
     robots coming closer than the safety distance (each approach once; with the safety layer
-    off too), ``min_separation`` the closest any pair came (m); ``deflections`` and
-    ``holds`` the safety layer's robot-steps, ``robot_steps`` the operational robot-steps
+    off too), ``min_separation`` the closest any pair came (m); ``deflections``,
+    ``slowdowns`` and ``interventions`` the robot-steps the safety layer turned, slowed,
+    and changed either way (:mod:`~cadqn_sb3.runtime.safety`), ``robot_steps`` the operational robot-steps
     (the share's denominator); ``containment`` the trace's box and area check
     (:func:`~cadqn_sb3.runtime.trace.containment`); ``diagnostics`` the planner's own
     figures (CA-DQN: state agreement); ``distance`` each robot's path length (m);
@@ -35,7 +36,8 @@ class MissionResult:
     collisions: int
     min_separation: float
     deflections: int
-    holds: int
+    slowdowns: int
+    interventions: int
     robot_steps: int
     distance: np.ndarray
     decisions: int
@@ -44,11 +46,6 @@ class MissionResult:
     diagnostics: dict
     trace: Trace
     failed: list[int] = field(default_factory=list)
-
-    @property
-    def interventions(self) -> int:
-        """Robot-steps the safety layer changed."""
-        return self.deflections + self.holds
 
     @property
     def intervention_share(self) -> float:
@@ -72,7 +69,7 @@ class MissionResult:
             "safety_distance_m": self.config.safety_distance,
             "safety_interventions": self.interventions,
             "safety_deflections": self.deflections,
-            "safety_holds": self.holds,
+            "safety_slowdowns": self.slowdowns,
             "safety_intervention_share": round(self.intervention_share, 6),
             **{k: _jsonable(v) for k, v in self.containment.items()},
             "diagnostics": self.diagnostics,

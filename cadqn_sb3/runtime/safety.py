@@ -1,29 +1,35 @@
 """The runtime safety layer: no two robots ever come closer than the safety distance,
-and robots keep moving (they slide around each other rather than wait).
+and robots keep moving (they slow and slide around each other rather than wait).
 
-Rule, applied by each robot every control step from its local sensor alone: inside the
-*guard* distance ``g = safety_distance + 2 v_max dt`` of a neighbour, a robot may not
-move toward that neighbour (its step must have a non-positive component along the line
-to it). If both robots of a pair obey, their distance cannot shrink while they are
-inside ``g`` (``|r'|^2 = |r|^2 + 2 r.(d_j - d_i) + |d_j - d_i|^2`` with both dot products
-signed the right way), and from outside ``g`` one step closes at most ``2 v_max dt``; so
-the distance never drops below ``safety_distance`` -- for any motion of the other
-robot, including a failed one standing still. It needs ``g <= r_l``.
+Rule, applied by each robot every control step from its local sensor alone: toward a
+neighbour ``d`` m away, its step may close at most half the room left,
+``(d - safety_distance) / 2``: the part of its step along the line to the neighbour is
+capped at that. If both robots of a pair obey, one step shrinks their distance by at
+most ``d - safety_distance`` (``|r + s| >= |r| + s.r/|r|``, and each robot contributes at
+most half), so the distance never drops below ``safety_distance`` -- for any motion of
+the other robot that obeys too, and for a failed one standing still. A step at full
+speed closes at most ``v_max dt``, so only neighbours inside the *guard* distance
+``g = safety_distance + 2 v_max dt`` can bind; it needs ``g <= r_l``.
 
-To keep the swarm moving, a robot whose desired heading points at a guarded neighbour
-first *deflects*: it takes the direction nearest its desired heading (16 candidates,
-clockwise first on ties -- a keep-right rule every robot follows, so two robots meeting
-head-on pass each other) that approaches no guarded neighbour and does not carry it out
-of its allowed region (the swarm box and the area) within one step. Only if its actual
-heading, after the rate-limited turn, still approaches one does it *hold* (zero speed)
-for that step. Both count as interventions.
+To keep the swarm moving, a robot whose desired step would close on a neighbour by more
+than its half first *deflects*: it takes the direction nearest its desired heading (16
+candidates, clockwise first on ties -- a keep-right rule every robot follows, so two
+robots meeting head-on pass each other) along which its whole step keeps the rule and
+which does not carry it out of its allowed region (the swarm box and the area) within
+one step. If none does, it keeps its heading. After the rate-limited turn, its speed is
+*capped* by the rule along its actual heading (possibly to zero). A deflection and a cap
+that lowers the speed each change the robot-step; a robot-step changed either way is one
+intervention.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 N_DIRECTIONS = 16
+#: The layer keeps pairs this much beyond the safety distance, m (so rounding never
+#: brings a capped pair under it).
+ROUNDING_MARGIN = 1e-6
 #: Candidate offsets from the desired heading, nearest first, clockwise (negative) first.
 _OFFSETS = np.array([0.0] + [s * k * 2 * np.pi / N_DIRECTIONS for k in range(1, N_DIRECTIONS // 2 + 1) for s in (-1, 1)])[
     :N_DIRECTIONS
@@ -37,43 +43,70 @@ def pair_offsets(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
-    """Distance inside which a robot may not approach a neighbour, m."""
+    """Distance beyond which no neighbour can bind a robot's step, m."""
     return safety_distance + 2.0 * v_max * dt
+
+
+@dataclass(frozen=True)
+class Guarded:
+    """The pairs of one control step the rule can bind: ``rel[i, j] = p_j - p_i``
+    ``(N, N, 2)``, ``near`` ``(N, N)`` (inside the guard distance, not the diagonal) and
+    ``room`` ``(N, N)``: ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . rel`` robot
+    ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``)."""
+
+    rel: np.ndarray
+    near: np.ndarray
+    room: np.ndarray
 
 
 @dataclass
 class SafetyLayer:
-    """Counts its interventions (``deflections``, ``holds``: robot-steps it changed)."""
+    """The rule of the module doc for robots ``safety_distance`` m apart at least, at
+    most ``v_max`` m/s, every ``dt`` s. Counts the robot-steps it changed the heading of
+    (``deflections``), lowered the speed of (``slowdowns``), and either
+    (``interventions``, counted by :meth:`limit`, which ends a step)."""
 
-    guard: float
+    safety_distance: float
+    v_max: float
+    dt: float
     deflections: int = 0
-    holds: int = 0
+    slowdowns: int = 0
+    interventions: int = 0
+    _deflected: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
 
-    def guarded(self, positions: np.ndarray, pairs: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """``rel[i, j] = p_j - p_i`` and the ``(N, N)`` pairs inside the guard distance
-        (computed once a step and handed to :meth:`deflect` and :meth:`limit`);
-        ``pairs``: :func:`pair_offsets` of these positions, if already computed."""
+    @property
+    def guard(self) -> float:
+        """The guard distance, m."""
+        return guard_distance(self.safety_distance, self.v_max, self.dt)
+
+    def guarded(self, positions: np.ndarray, pairs: tuple[np.ndarray, np.ndarray] | None = None) -> Guarded:
+        """The pairs of this step (computed once a step and handed to :meth:`deflect`
+        and :meth:`limit`); ``pairs``: :func:`pair_offsets` of these positions, if
+        already computed."""
         rel, d2 = pairs if pairs is not None else pair_offsets(positions)
         near = d2 < self.guard**2
         np.fill_diagonal(near, False)
-        return rel, near
+        d = np.sqrt(d2)
+        return Guarded(rel, near, np.where(near, d * (d - self.safety_distance - ROUNDING_MARGIN) / 2, np.inf))
 
     def deflect(
-        self, positions: np.ndarray, psi_d: np.ndarray, moving: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
-        reach: float = 0.0, guarded: tuple[np.ndarray, np.ndarray] | None = None,
+        self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
+        reach: float = 0.0, guarded: Guarded | None = None,
     ) -> np.ndarray:
-        """Desired headings turned away from guarded neighbours (see module doc); with
-        ``lo``/``hi`` (``(2,)``, or ``(N, 2)`` one per robot) a candidate may not take a
-        robot out of that box within ``reach`` m (one step at full speed)."""
-        rel, near = guarded if guarded is not None else self.guarded(positions)
-        rows = np.flatnonzero(near.any(axis=1) & moving)
-        if rows.size:  # a desired heading that approaches no guarded neighbour is kept
-            rows = rows[(_along(np.cos(psi_d[rows, None]), np.sin(psi_d[rows, None]), rel[rows]) & near[rows]).any(axis=1)]
+        """Desired headings turned so that each robot's ``step`` (``(N,)`` m, what it
+        means to move this control step; 0 for a robot not moving) keeps the rule (see
+        module doc); with ``lo``/``hi`` (``(2,)``, or ``(N, 2)`` one per robot) a
+        candidate may not take a robot out of that box within ``reach`` m."""
+        g = guarded if guarded is not None else self.guarded(positions)
+        rows = np.flatnonzero(g.near.any(axis=1) & (step > 0))
+        if rows.size:  # a desired heading whose step keeps the rule is kept
+            rows = rows[_breaks(np.cos(psi_d[rows, None]), np.sin(psi_d[rows, None]), step[rows, None], g, rows).any(axis=1)]
+        self._deflected = rows[:0]
         if rows.size == 0:
             return psi_d
         angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
         cos, sin = np.cos(angles), np.sin(angles)
-        feasible = ~(_along(cos[:, :, None], sin[:, :, None], rel[rows, None]) & near[rows, None, :]).any(axis=2)
+        feasible = ~_breaks(cos[:, :, None], sin[:, :, None], step[rows, None, None], g, rows, candidates=True).any(axis=2)
         if lo is not None and hi is not None:
             lo, hi = (np.broadcast_to(b, positions.shape)[rows] for b in (lo, hi))
             outward = np.zeros(angles.shape, dtype=bool)
@@ -85,26 +118,38 @@ class SafetyLayer:
         change = feasible.any(axis=1) & (first > 0)
         out = psi_d.copy()
         out[rows[change]] = angles[change, first[change]]
+        self._deflected = rows[change]
         self.deflections += int(change.sum())
         return out
 
-    def limit(
-        self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: tuple[np.ndarray, np.ndarray] | None = None,
-        direction: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Speeds with every robot held whose heading approaches a guarded neighbour
-        (``guarded``: :meth:`guarded` of these positions, ``direction``: the unit
-        vectors of ``heading``, if already computed)."""
-        rel, near = guarded if guarded is not None else self.guarded(positions)
+    def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: Guarded | None = None,
+              direction: np.ndarray | None = None) -> np.ndarray:
+        """Speeds capped by the rule along the robots' actual headings (``guarded``:
+        :meth:`guarded` of these positions, ``direction``: the unit vectors of
+        ``heading``, if already computed)."""
+        g = guarded if guarded is not None else self.guarded(positions)
+        deflected, self._deflected = self._deflected, self._deflected[:0]
+        rows = np.flatnonzero(g.near.any(axis=1) & (speed > 0))
+        if rows.size == 0:
+            self.interventions += deflected.size
+            return speed
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
-        approach = _along(h[:, 0, None], h[:, 1, None], rel) & near
-        hold = approach.any(axis=1) & (speed > 0)
-        self.holds += int(hold.sum())
-        return np.where(hold, 0.0, speed)
+        toward = h[rows, None, 0] * g.rel[rows, :, 0] + h[rows, None, 1] * g.rel[rows, :, 1]  # (r, N)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cap = np.where(g.near[rows] & (toward > 0), np.maximum(g.room[rows], 0.0) / (toward * self.dt), np.inf).min(axis=1)
+        capped = speed.copy()
+        slow = cap < speed[rows]
+        capped[rows[slow]] = cap[slow]
+        self.slowdowns += int(slow.sum())
+        self.interventions += np.union1d(deflected, rows[slow]).size
+        return capped
 
 
-def _along(x: np.ndarray, y: np.ndarray, rel: np.ndarray) -> np.ndarray:
-    """Whether the directions ``(x, y)`` have a positive component along the offsets
-    ``rel`` (``(..., 2)``; broadcast)."""
-    return x * rel[..., 0] + y * rel[..., 1] > 0
-
+def _breaks(x: np.ndarray, y: np.ndarray, step: np.ndarray, g: Guarded, rows: np.ndarray, candidates: bool = False) -> np.ndarray:
+    """Whether steps of length ``step`` along the directions ``(x, y)`` of robots ``rows``
+    close on a guarded neighbour by more than the rule allows: ``(r, N)``, or
+    ``(r, C, N)`` for candidate directions (``candidates``)."""
+    rel, near, room = (a[rows] for a in (g.rel, g.near, g.room))
+    if candidates:
+        rel, near, room = rel[:, None], near[:, None], room[:, None]
+    return near & (step * (x * rel[..., 0] + y * rel[..., 1]) > room)
