@@ -42,14 +42,14 @@ CASES: dict[str, tuple[dict, int]] = {
 PLATFORM = "e7c35e4313eda9af"
 #: The digests the code gave when the lock was set (greedy double policies).
 DIGESTS = {
-    "3-safety-off": "7cda9e52c28b3f1d25c403f7a1d86bb3b484871485e930813e727dca0ba1cc6c",
-    "6-safety-on": "101977e6812f5e2bf146b84220f0463d8f2880018bb96597fa87dad8fe8fbfcf",
-    "15-safety-off": "ed4eed5d505275553adf54a7d79192d54987af2fc3d7b38f76e49c4359432a5d",
-    "10-faults": "816eea8c1d8726f8ed2f280ca161eb5f71470aa133af6aacfc1a940b1632d1de",
-    "6-right-of-way-all": "6ffb60accb0f0d2e43d0335bceba447d8fe89d218bdd7e097390a7acc2843b59",
-    "6-right-of-way-mutual": "59ebc6b66790525ac90253b71e7027720121964aa947b11e6fd710b650ada7ab",
-    "6-coalition": "c94b85fd8fe5a57a7e37f1f756b46d88e480499fa6977553893adbe54c6d2179",
-    "6-spread": "ef3c0399da29a8d6b92259e5b0dfe9de5d17b6bea2ce09a8447dc3913ac13e1b",
+    "3-safety-off": "7578dc78169195623c89e59f82701a3f211c90d5ad2193175ea84f338a742d86",
+    "6-safety-on": "7f91a054a44b112fe674d620439e3ee973df38862459cb95a32d45c92df41dc9",
+    "15-safety-off": "494796246246c52940ccd5b11108495a16eb33c06bdb912762f9fb5155ddfd86",
+    "10-faults": "f10c60e70849329cb313963e7a27f956454b7cfcc063e3c41dad23a7519dfb0e",
+    "6-right-of-way-all": "e46ecdf0bbb6bdb22f1a84e0c57c3e0c0d091e971dd96c9f6f255e160ada1ddc",
+    "6-right-of-way-mutual": "c806e2969e8ae635c7156a9ccb700c1d09f7b3f7e44f39e893676a881a1cd49a",
+    "6-coalition": "4a19bcbc4659d7d371327e799764c7f76604633517c46857da276916eb48ce7c",
+    "6-spread": "11ef8fd0ced416046d5c2ed21317fa351a7fc6e1024e2bf3b55a54228029ac1c",
 }
 
 

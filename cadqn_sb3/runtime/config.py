@@ -40,7 +40,9 @@ class MissionConfig:
     :param time_limit: mission time limit, s.
     :param dt: control and integration step, s.
     :param decision_period: decision clock period, s: one move on the grid per period
-        (the training games' step).
+        (the training games' step). 0.5 s: a node (4.5 m by default) every 0.5 s is a
+        9 m/s cruise, within ``v_max`` with room for the PI to catch up (the move is
+        timed to 0.8 of the period).
     :param v_max: robot speed cap, m/s.
     :param omega_max: heading-rate limit, rad/s.
     :param heading_gain: heading law gain k, 1/s.
@@ -87,7 +89,7 @@ class MissionConfig:
     grid_spacing: float | None = None
     time_limit: float = 300.0
     dt: float = 0.1
-    decision_period: float = 1.0
+    decision_period: float = 0.5
     v_max: float = 15.0
     omega_max: float = math.pi
     heading_gain: float = 4.0
