@@ -51,3 +51,27 @@ def test_the_policies_read_the_games_masks_and_the_right_of_way_only_holds_back(
                         assert np.allclose(commands.goal[k], expected) and commands.relative[k] == (not on_target)
             mission.advance()
         assert boards > 0 and held > 0
+
+
+def test_a_neighbour_presumed_failed_is_an_obstacle_never_a_board_mate():
+    """After a robot fails, no robot that presumes it failed keeps it on a conflict
+    board (it would wait for it to move), and no move it is allowed ends near it."""
+    planner = CadqnPlanner(PolicyPair(Reckless("conflict"), Reckless("conflict_free")))
+    mission = Mission(replace(CFG, fail=((0, 10.0),), time_limit=40.0), planner)
+    mission.reset(seed=0)
+    checked = 0
+    while not mission.done:
+        if mission.decision_due:
+            obs = mission.observe()
+            mission.command(planner.decide(obs))
+            presumed = planner.beliefs.presumed_failed(obs.time)
+            for k, plan in planner.last_plans.items():
+                if plan is None or not presumed[k, 0] or not obs.near[k, 0]:
+                    continue
+                checked += 1
+                assert 0 not in plan["board"]
+                for a in np.flatnonzero(plan["allowed"][: int(Action.STAY)]):
+                    point, _ = plan["destinations"][a]
+                    assert np.hypot(*(point - obs.robots[0])) >= planner.clearance
+        mission.advance()
+    assert checked > 0

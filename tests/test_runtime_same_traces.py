@@ -47,7 +47,7 @@ DIGESTS = {
     "15-safety-off": "494796246246c52940ccd5b11108495a16eb33c06bdb912762f9fb5155ddfd86",
     "10-faults": "f10c60e70849329cb313963e7a27f956454b7cfcc063e3c41dad23a7519dfb0e",
     "6-right-of-way-all": "e46ecdf0bbb6bdb22f1a84e0c57c3e0c0d091e971dd96c9f6f255e160ada1ddc",
-    "6-right-of-way-mutual": "c806e2969e8ae635c7156a9ccb700c1d09f7b3f7e44f39e893676a881a1cd49a",
+    "6-right-of-way-mutual": "a221123257e7ef396ff4d7c90a3d235ccf862db8f9e0f37f7b09201c474b5164",
     "6-coalition": "4a19bcbc4659d7d371327e799764c7f76604633517c46857da276916eb48ce7c",
     "6-spread": "11ef8fd0ced416046d5c2ed21317fa351a7fc6e1024e2bf3b55a54228029ac1c",
 }

@@ -40,6 +40,11 @@ For each operational robot:
    node is the robot's goal for the next tick (a lattice node as an offset from the
    HALE, so it moves with the swarm; a target node in the world).
 
+A neighbour the robot presumes failed (it has watched it stand still for
+``FAIL_DETECT_TIME``, :mod:`~cadqn_sb3.runtime.memory`) is an obstacle: it holds its node,
+but it is no robot to Algorithm 1 and never a board mate, so the right of way keeps every
+move off its node (a policy waiting for a failed mate to move would wait for ever).
+
 What a robot believes about a neighbour's goal (the conflict state and the right of way
 need it): the target its own allocation gave that neighbour, else the same search step
 it takes itself (the swarm searches together).
@@ -248,7 +253,7 @@ class CadqnPlanner:
             robots this one senses that lie within ``r``'s local range)."""
             others = [cell[node_of_target[j]] for j in target_ids if j != choice.get(r) and node_of_target[j] >= 0]
             local = sight.local[r]
-            seen = [cells[q] for q in in_order if q != r and local[q]]
+            seen = [cells[q] for q in in_order if q != r and local[q] and not failed[q]]
             return identify(cells[r], goal_of(r), others, seen, exists)
 
         goal = goal_of(k)
@@ -258,7 +263,7 @@ class CadqnPlanner:
         board, mutual = [], []
         if verdict.conflict:
             ox, oy = verdict.origin
-            board = [r for r in nb_ids if ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
+            board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
             pos = np.array([own] + [cells[r] for r in board])
             tgt = np.array([goal] + [goal_of(r) for r in board])
             tgt = distinct_targets(pos, tgt, (ox, oy), np.array([k] + board))
