@@ -31,32 +31,28 @@ def conflict_free_state(position: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 #: ``SLOT[y][x]``: clockwise index of the region node at offset (x, y).
 _SLOT = ((0, 1), (3, 2))
-#: ``_FROM_SLOT[s]``: the clockwise indices read from slot ``s`` on.
-_FROM_SLOT = tuple(np.roll(np.arange(4), -s) for s in range(4))
 
 
 def _region_table(
     positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray
-) -> tuple[np.ndarray, list[int], np.ndarray]:
+) -> tuple[list, list[int], list[list]]:
     """Each robot's target signs, its clockwise slot in the region (-1: outside), and the
-    ``(4, 3)`` node table with the lowest-indexed occupant's signs on each node."""
+    4 x 3 node table with the lowest-indexed occupant's signs on each node (plain lists:
+    the region has four nodes, so Python beats numpy's per-call cost)."""
     positions = np.asarray(positions)
-    rel = (positions - np.asarray(origin)).tolist()
-    signs = np.sign(np.asarray(targets) - positions).astype(np.float32)
-    slots = [_SLOT[y][x] if 0 <= x <= 1 and 0 <= y <= 1 else -1 for x, y in rel]
-    table = np.zeros((4, 3), dtype=np.float32)
+    ox, oy = np.asarray(origin).tolist()
+    signs = np.sign(np.asarray(targets) - positions).tolist()
+    slots = [_SLOT[y - oy][x - ox] if 0 <= x - ox <= 1 and 0 <= y - oy <= 1 else -1 for x, y in positions.tolist()]
+    table = [[0, 0, 0] for _ in range(4)]
     for r in reversed(range(len(slots))):
         if slots[r] >= 0:
-            table[slots[r], :2] = signs[r]
+            table[slots[r]] = [*signs[r], 0]
     return signs, slots, table
 
 
-def _own_row(table: np.ndarray, slot: int, own_signs: np.ndarray) -> np.ndarray:
+def _own_row(table: list[list], slot: int, own_signs: list) -> list:
     """The table read clockwise from ``slot``, with the robot itself on its own node."""
-    row = table[_FROM_SLOT[slot]]  # np.roll(table, -slot, axis=0)
-    row[0, :2] = own_signs
-    row[0, 2] = 1.0
-    return row.reshape(CONFLICT_STATE_SIZE)
+    return [*own_signs, 1] + [v for i in range(1, 4) for v in table[(slot + i) % 4]]
 
 
 def conflict_states(
@@ -73,11 +69,8 @@ def conflict_states(
     own node, else the lowest-indexed occupant.
     """
     signs, slots, table = _region_table(positions, targets, origin)
-    out = np.zeros((len(slots), CONFLICT_STATE_SIZE), dtype=np.float32)
-    for i, s in enumerate(slots):
-        if s >= 0:
-            out[i] = _own_row(table, s, signs[i])
-    return out
+    rows = [_own_row(table, s, signs[i]) if s >= 0 else [0] * CONFLICT_STATE_SIZE for i, s in enumerate(slots)]
+    return np.array(rows, dtype=np.float32).reshape(len(slots), CONFLICT_STATE_SIZE)
 
 
 def conflict_state(
@@ -94,4 +87,4 @@ def conflict_state(
     signs, slots, table = _region_table(positions, targets, origin)
     if slots[own] < 0:
         raise ValueError(f"robot {own} at {np.asarray(positions)[own].tolist()} is not in the 2x2 region at {list(origin)}")
-    return _own_row(table, slots[own], signs[own])
+    return np.array(_own_row(table, slots[own], signs[own]), dtype=np.float32)

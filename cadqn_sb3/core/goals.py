@@ -26,16 +26,17 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     :param targets: ``(n, 2)`` their targets' coordinates (may lie off the board).
     :param ids: ``(n,)`` robot ids, the tie-break.
     """
-    positions, targets = np.asarray(positions), np.asarray(targets)
-    o = np.asarray(origin)
-    goals = [(int(x), int(y)) for x, y in np.clip(targets, o, o + 1).tolist()]
+    targets = np.asarray(targets)
+    ox, oy = np.asarray(origin).tolist()
+    goals = [(int(min(max(x, ox), ox + 1)), int(min(max(y, oy), oy + 1))) for x, y in targets.tolist()]  # clipped onto the board
     out = targets.copy()
     if len(set(goals)) == len(goals):
         return out
+    positions = np.asarray(positions)
     taken = {g for g in goals if goals.count(g) == 1}
     shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
     shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r, 0])) + abs(goals[r][1] - int(positions[r, 1])), int(ids[r])))
-    board = [(int(o[0] + dx), int(o[1] + dy)) for dx, dy in CLOCKWISE.tolist()]
+    board = [(int(ox + dx), int(oy + dy)) for dx, dy in CLOCKWISE.tolist()]
     for r in shared:
         if goals[r] in taken:
             free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals

@@ -7,6 +7,10 @@ import numpy as np
 from cadqn_sb3.core.actions import MOVES, Action
 
 
+#: The moves' ``(dx, dy)`` as plain ints.
+_STEPS = MOVES.tolist()
+
+
 def move_mask(
     position: np.ndarray | tuple[int, int],
     width: int,
@@ -19,10 +23,7 @@ def move_mask(
     is not in ``blocked``. STAY is always available.
     """
     blocked_set = {tuple(int(c) for c in b) for b in blocked}
-    dest = np.asarray(position, dtype=np.int64) + MOVES
-    mask = (dest[:, 0] >= 0) & (dest[:, 0] < width) & (dest[:, 1] >= 0) & (dest[:, 1] < height)
-    for a in range(len(MOVES)):
-        if mask[a] and (int(dest[a, 0]), int(dest[a, 1])) in blocked_set:
-            mask[a] = False
+    x, y = (int(c) for c in position)
+    mask = [0 <= x + dx < width and 0 <= y + dy < height and (x + dx, y + dy) not in blocked_set for dx, dy in _STEPS]
     mask[Action.STAY] = True
-    return mask
+    return np.array(mask)
