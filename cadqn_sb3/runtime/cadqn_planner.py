@@ -45,6 +45,7 @@ need it): the target its own allocation gave that neighbour, else the same searc
 it takes itself (the swarm searches together).
 """
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -153,9 +154,12 @@ class CadqnPlanner:
         failed = mem.presumed_failed(obs.time)
         inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
         live = mem.known & (mem.need > 0)
-        goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position)
+        goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
         sight = _Sight.of(obs, lattice, cfg.r_local)
-        plans = {int(k): self._plan(obs, k, sight, failed[k], np.flatnonzero(live[k] & inside[k]), goals[k]) for k in np.flatnonzero(obs.alive)}
+        hale, in_box = obs.hale.tolist(), live & inside
+        plans = {}
+        for k in np.flatnonzero(obs.alive).tolist():
+            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), np.flatnonzero(in_box[k]), search_heading(hale, goals[k]))
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -188,35 +192,30 @@ class CadqnPlanner:
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: np.ndarray, targets: np.ndarray, goal_xy: np.ndarray) -> dict | None:
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], targets: np.ndarray, heading: tuple[int, int] | None) -> dict | None:
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
-        destination of each action; None if no node is left for it."""
+        destination of each action; None if no node is left for it. ``failed``: the
+        neighbours it presumes failed; ``targets``: the live ones it remembers in the box;
+        ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
         cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
         cell = lattice.cell_list
-        team = np.concatenate([[k], np.flatnonzero(obs.near[k])])
-        robot_node = assign_by_distance(sight.robot_dist[team], team)
-        if robot_node[0] < 0:
+        nodes = sight.robot_nodes([k] + sight.neighbours[k])
+        if k not in nodes:
             return None
-        held = np.zeros(len(cell), dtype=bool)
-        held[robot_node[robot_node >= 0]] = True
         target_xy = mem.position[k, targets]
-        target_node = assign_nodes(lattice, target_xy, len(obs.robots) + targets, held)
-        positions = deformed_positions(lattice, target_xy, target_node)
-        on_target = np.zeros(len(cell), dtype=bool)
-        on_target[target_node[target_node >= 0]] = True
-        placed = robot_node >= 0
-        ids = team[placed].tolist()
-        nodes = dict(zip(ids, robot_node[placed].tolist()))
+        target_node, positions = _target_nodes(lattice, nodes.values(), target_xy, len(obs.robots) + targets)
+        on_target = {g for g in target_node if g >= 0}
+        ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
         own = cells[k]
         nb_ids = ids[1:]
         target_ids = targets.tolist()
-        node_of_target = dict(zip(target_ids, target_node.tolist()))
+        node_of_target = dict(zip(target_ids, target_node))
 
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
         choice: dict[int, int] = {}
         if targets.size:
-            mates = np.concatenate([[k], np.flatnonzero(obs.near[k] & ~failed)])
+            mates = np.array([k] + [r for r in sight.neighbours[k] if not failed[r]])
             cost = np.hypot(*(obs.robots[mates][:, None, :] - target_xy[None, :, :]).transpose(2, 0, 1))
             forbidden = mem.excluded(k, obs.time)[np.ix_(targets, mates)].T
             forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
@@ -228,7 +227,6 @@ class CadqnPlanner:
             g = node_of_target[j]
             return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets == j][0]).T)))]
 
-        heading = search_heading(obs.hale, goal_xy)
         goals: dict[int, tuple[int, int]] = {}
 
         def goal_of(r: int) -> tuple[int, int]:
@@ -269,34 +267,36 @@ class CadqnPlanner:
         else:
             state = conflict_free_state(own, goal)
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
-        steps = lattice.steps[nodes[k]].tolist()
+        steps = lattice.step_list[nodes[k]]
         destinations = [(positions[nodes[k]], False)] * N_ACTIONS
-        for a in np.flatnonzero(mask).tolist():
+        moves = [a for a, free in enumerate(mask.tolist()) if free]
+        for a in moves:
             g = steps[a]
             if g >= 0:
-                destinations[a] = (positions[g], bool(on_target[g]))
+                destinations[a] = (positions[g], g in on_target)
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
-        allowed = mask & self._right_of_way(obs, k, yield_to, nodes, lattice, positions, destinations)
+        allowed = mask & self._right_of_way(k, yield_to, nodes, sight, positions, destinations, moves)
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
             "neighbours": nb_cells, "targets": [(cell[g], int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
         }
 
-    def _right_of_way(self, obs, k, nb_ids, nodes, lattice, positions, destinations) -> np.ndarray:
-        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc)."""
-        allowed = np.ones(N_ACTIONS, dtype=bool)
-        if not nb_ids:
-            return allowed
-        rank = self._rank(k)
-        # higher priority: keep clear of every node it can step to
-        reach = [g for r in nb_ids if self._rank(r) < rank for g in lattice.steps[nodes[r], :_STAY].tolist() if g >= 0]
-        avoid = np.concatenate([obs.robots[nb_ids], lattice.positions[[nodes[r] for r in nb_ids]], positions[reach].reshape(-1, 2)])
-        points = np.array([d[0] for d in destinations])  # (5, 2)
-        gap = points[:, None, :] - avoid[None, :, :]
-        blocked = ((gap[..., 0] ** 2 + gap[..., 1] ** 2) < self.clearance**2).any(axis=1)
-        blocked[_STAY] = False
-        return allowed & ~blocked
+    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", positions: np.ndarray, destinations: list, moves: list[int]) -> np.ndarray:
+        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc);
+        only ``moves`` are checked (the others are not the mask's, and STAY is always
+        allowed)."""
+        allowed = [True] * N_ACTIONS
+        if nb_ids:
+            rank = self._rank(k)
+            # higher priority: keep clear of every node it can step to
+            reach = [g for r in nb_ids if self._rank(r) < rank for g in sight.lattice.step_list[nodes[r]][:_STAY] if g >= 0]
+            nodes_at = sight.lattice.position_list
+            avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + positions[reach].tolist()
+            for a in moves:
+                if a != _STAY:
+                    allowed[a] = _clear_of(destinations[a][0].tolist(), avoid, self.clearance**2)
+        return np.array(allowed)
 
     def _rank(self, r: int) -> int:
         """Robot ``r``'s priority this tick (0 first): ids in order, rotating by one each
@@ -322,18 +322,61 @@ class CadqnPlanner:
 
 @dataclass(frozen=True)
 class _Sight:
-    """What every robot's plan of one decision shares: the lattice, each robot's
-    distances to its nodes (``(N, G)``) and whom each robot's local sensor covers
-    (``local[r][q]``), computed once for all robots."""
+    """What every robot's plan of one decision shares, computed once for all robots:
+    the lattice, the robots' positions (``robots[r]``, lists), each robot's distances to
+    the nodes (``(N, G)``), the neighbours each senses (``neighbours[r]``, ids in order),
+    whom each robot's local sensor covers (``local[r][q]``) and, when no two robots are
+    nearest one node, each robot's nearest node (``nearest[r]``; else None)."""
 
     lattice: Lattice
+    robots: list[list[float]]
     robot_dist: np.ndarray
+    neighbours: list[list[int]]
     local: list[list[bool]]
+    nearest: list[int] | None
 
     @classmethod
     def of(cls, obs: Observation, lattice: Lattice, r_local: float) -> "_Sight":
         rel = obs.robots[None, :, :] - obs.robots[:, None, :]  # rel[r, q] = p_q - p_r
-        return cls(lattice, pairwise_distances(obs.robots, lattice.positions), (np.hypot(rel[..., 0], rel[..., 1]) <= r_local).tolist())
+        dist = pairwise_distances(obs.robots, lattice.positions)
+        nearest = np.argmin(dist, axis=1).tolist()
+        return cls(
+            lattice, obs.robots.tolist(), dist, [np.flatnonzero(row).tolist() for row in obs.near],
+            (np.hypot(rel[..., 0], rel[..., 1]) <= r_local).tolist(), nearest if len(set(nearest)) == len(nearest) else None,
+        )
+
+    def robot_nodes(self, team: list[int]) -> dict[int, int]:
+        """The node of each robot of ``team`` (the planning robot, then the neighbours it
+        senses) in the planning robot's grid, by :func:`assign_by_distance`; a robot left
+        without one is left out. If no two robots are nearest one node, that rule gives
+        every robot its nearest node, whoever plans."""
+        if self.nearest is not None:
+            return {r: self.nearest[r] for r in team}
+        node = assign_by_distance(self.robot_dist[team], np.array(team)).tolist()
+        return {r: g for r, g in zip(team, node) if g >= 0}
+
+
+def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray]:
+    """The node each target pulls onto itself (-1: none left; ``held``: the robots'
+    nodes) and the node positions after that deformation (:func:`assign_nodes`,
+    :func:`deformed_positions`); without targets, the lattice's own positions."""
+    if not len(ids):
+        return [], lattice.positions
+    taken = np.zeros(len(lattice.positions), dtype=bool)
+    taken[list(held)] = True
+    node_of = assign_nodes(lattice, target_xy, ids, taken)
+    return node_of.tolist(), deformed_positions(lattice, target_xy, node_of)
+
+
+def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -> bool:
+    """Whether no point of ``avoid`` lies closer to ``point`` than ``sqrt(min_square)``
+    (the squared gaps, ``gx * gx + gy * gy``, compared with ``min_square``)."""
+    px, py = point
+    for x, y in avoid:
+        gx, gy = px - x, py - y
+        if gx * gx + gy * gy < min_square:
+            return False
+    return True
 
 
 def _signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:

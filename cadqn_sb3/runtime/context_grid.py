@@ -76,6 +76,16 @@ class Lattice:
         x, y = self.cells[:, 0] + 1, self.cells[:, 1] + 1
         return padded[y[:, None] + MOVES[None, :, 1], x[:, None] + MOVES[None, :, 0]]
 
+    @cached_property
+    def step_list(self) -> list[list[int]]:
+        """``steps`` as lists of ints (computed once)."""
+        return self.steps.tolist()
+
+    @cached_property
+    def position_list(self) -> list[list[float]]:
+        """``positions`` as lists of floats (computed once)."""
+        return self.positions.tolist()
+
     def node(self, x: int, y: int) -> int:
         """Node number at grid coordinates ``(x, y)``, -1 if off the grid or not generated."""
         return self.numbers.get((x, y), -1)
