@@ -28,21 +28,22 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     """
     targets = np.asarray(targets)
     ox, oy = np.asarray(origin).tolist()
-    goals = [(int(min(max(x, ox), ox + 1)), int(min(max(y, oy), oy + 1))) for x, y in targets.tolist()]  # clipped onto the board
+    wanted = targets.tolist()
+    goals = [(int(min(max(x, ox), ox + 1)), int(min(max(y, oy), oy + 1))) for x, y in wanted]  # clipped onto the board
     out = targets.copy()
     if len(set(goals)) == len(goals):
         return out
-    positions = np.asarray(positions)
+    at, order = np.asarray(positions).tolist(), np.asarray(ids).tolist()
     taken = {g for g in goals if goals.count(g) == 1}
     shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
-    shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r, 0])) + abs(goals[r][1] - int(positions[r, 1])), int(ids[r])))
+    shared.sort(key=lambda r: (abs(goals[r][0] - int(at[r][0])) + abs(goals[r][1] - int(at[r][1])), int(order[r])))
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in CLOCKWISE.tolist()]
     for r in shared:
         if goals[r] in taken:
             free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
-            gap = targets[r] - np.array(free)
-            near = np.hypot(gap[:, 0], gap[:, 1]).tolist()
-            steps = np.abs(positions[r] - np.array(free)).sum(axis=1).tolist()
+            (tx, ty), (px, py) = wanted[r], at[r]
+            near = np.hypot([tx - x for x, _ in free], [ty - y for _, y in free]).tolist()
+            steps = [abs(px - x) + abs(py - y) for x, y in free]
             goals[r] = free[min(range(len(free)), key=lambda i: (near[i], steps[i]))]
             out[r] = goals[r]
         taken.add(goals[r])
