@@ -18,7 +18,7 @@ downwards as positive); :func:`deformation_matrices` gives them for any grid.
 """
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -29,21 +29,74 @@ EPS = 1e-9
 
 
 @dataclass(frozen=True)
+class GridShape:
+    """Which nodes of a ``size x size`` lattice are generated, and the tables that follow
+    from that alone; one object per shape, shared by every lattice of it
+    (:func:`grid_shape`), so the tables are computed once (a swarm clear of the area's
+    edges keeps one shape all mission). The arrays are read-only.
+
+    :param index: ``(size, size)`` map ``[y, x] -> node number``, -1 where not generated.
+    :param cells: ``(G, 2)`` grid coordinates ``(x, y)`` of those nodes, by node number.
+    """
+
+    index: np.ndarray
+    cells: np.ndarray
+
+    @cached_property
+    def missing(self) -> frozenset[tuple[int, int]]:
+        """Grid coordinates ``(x, y)`` of the nodes not generated."""
+        return frozenset((int(x), int(y)) for y, x in zip(*np.nonzero(self.index < 0)))
+
+    @cached_property
+    def cell_list(self) -> list[tuple[int, int]]:
+        """``cells`` as tuples of ints, by node number."""
+        return [(x, y) for x, y in self.cells.tolist()]
+
+    @cached_property
+    def numbers(self) -> dict[tuple[int, int], int]:
+        """Node number by grid coordinates ``(x, y)``, for the generated nodes."""
+        return {c: g for g, c in enumerate(self.cell_list)}
+
+    @cached_property
+    def steps(self) -> np.ndarray:
+        """``(G, 5)`` the node each action (:data:`~cadqn_sb3.core.MOVES`) leads to from
+        each node, -1 where it is off the grid or not generated."""
+        padded = np.pad(self.index, 1, constant_values=-1)
+        x, y = self.cells[:, 0] + 1, self.cells[:, 1] + 1
+        return padded[y[:, None] + MOVES[None, :, 1], x[:, None] + MOVES[None, :, 0]]
+
+    @cached_property
+    def step_list(self) -> list[list[int]]:
+        """``steps`` as lists of ints."""
+        return self.steps.tolist()
+
+
+@lru_cache(maxsize=256)
+def grid_shape(generated: bytes, size: int) -> GridShape:
+    """The shape whose generated nodes are ``generated`` (the ``(size, size)`` bool
+    array's bytes, indexed ``[y, x]``), made once and then reused."""
+    ys, xs = np.nonzero(np.frombuffer(generated, dtype=bool).reshape(size, size))
+    index = np.full((size, size), -1, dtype=np.int64)
+    index[ys, xs] = np.arange(len(ys))
+    cells = np.stack([xs, ys], axis=1)
+    index.flags.writeable = cells.flags.writeable = False
+    return GridShape(index, cells)
+
+
+@dataclass(frozen=True)
 class Lattice:
     """The undeformed, clipped grid of one decision instant (shared by all robots, as
     they all sense the same HALE).
 
     :param positions: ``(G, 2)`` world positions of the generated nodes.
-    :param cells: ``(G, 2)`` grid coordinates ``(x, y)`` of those nodes.
-    :param index: ``(size, size)`` map ``[y, x] -> node number``, -1 where not generated.
+    :param shape: which nodes are generated (``index``, ``cells``) and its tables.
     :param lo: lower corner of the allowed region (swarm box within the area).
     :param hi: upper corner of the allowed region.
     :param centre: the lattice centre (the HALE).
     """
 
     positions: np.ndarray
-    cells: np.ndarray
-    index: np.ndarray
+    shape: GridShape
     lo: np.ndarray
     hi: np.ndarray
     spacing: float
@@ -51,35 +104,22 @@ class Lattice:
 
     @property
     def size(self) -> int:
-        return self.index.shape[0]
+        return self.shape.index.shape[0]
 
-    @cached_property
+    @property
+    def index(self) -> np.ndarray:
+        """``(size, size)`` map ``[y, x] -> node number``, -1 where not generated."""
+        return self.shape.index
+
+    @property
+    def cells(self) -> np.ndarray:
+        """``(G, 2)`` grid coordinates ``(x, y)`` of the generated nodes."""
+        return self.shape.cells
+
+    @property
     def missing(self) -> frozenset[tuple[int, int]]:
-        """Grid coordinates ``(x, y)`` of the nodes not generated (computed once)."""
-        return frozenset((int(x), int(y)) for y, x in zip(*np.nonzero(self.index < 0)))
-
-    @cached_property
-    def cell_list(self) -> list[tuple[int, int]]:
-        """``cells`` as tuples of ints, by node number (computed once)."""
-        return [(x, y) for x, y in self.cells.tolist()]
-
-    @cached_property
-    def numbers(self) -> dict[tuple[int, int], int]:
-        """Node number by grid coordinates ``(x, y)``, for the generated nodes (computed once)."""
-        return {c: g for g, c in enumerate(self.cell_list)}
-
-    @cached_property
-    def steps(self) -> np.ndarray:
-        """``(G, 5)`` the node each action (:data:`~cadqn_sb3.core.MOVES`) leads to from
-        each node, -1 where it is off the grid or not generated (computed once)."""
-        padded = np.pad(self.index, 1, constant_values=-1)
-        x, y = self.cells[:, 0] + 1, self.cells[:, 1] + 1
-        return padded[y[:, None] + MOVES[None, :, 1], x[:, None] + MOVES[None, :, 0]]
-
-    @cached_property
-    def step_list(self) -> list[list[int]]:
-        """``steps`` as lists of ints (computed once)."""
-        return self.steps.tolist()
+        """Grid coordinates ``(x, y)`` of the nodes not generated."""
+        return self.shape.missing
 
     @cached_property
     def position_list(self) -> list[list[float]]:
@@ -88,14 +128,18 @@ class Lattice:
 
     def node(self, x: int, y: int) -> int:
         """Node number at grid coordinates ``(x, y)``, -1 if off the grid or not generated."""
-        return self.numbers.get((x, y), -1)
+        return self.shape.numbers.get((x, y), -1)
 
 
+@lru_cache(maxsize=16)
 def lattice_offsets(size: int, spacing: float) -> np.ndarray:
-    """``(size, size, 2)`` world offsets of the nodes from the centre, indexed ``[y, x]``."""
+    """``(size, size, 2)`` world offsets of the nodes from the centre, indexed ``[y, x]``
+    (made once per size and spacing; read-only)."""
     k = (np.arange(size) - (size - 1) / 2) * spacing
     ox, oy = np.meshgrid(k, -k)  # row 0 on top: world y decreases with the row
-    return np.stack([ox, oy], axis=2)
+    offsets = np.stack([ox, oy], axis=2)
+    offsets.flags.writeable = False
+    return offsets
 
 
 def build_lattice(
@@ -106,10 +150,7 @@ def build_lattice(
     lo = np.maximum(np.asarray(hale) - swarm_radius, 0.0)
     hi = np.minimum(np.asarray(hale) + swarm_radius, np.asarray(area, dtype=float))
     keep = np.all((pos >= lo - EPS) & (pos <= hi + EPS), axis=2)
-    index = np.full((size, size), -1, dtype=np.int64)
-    ys, xs = np.nonzero(keep)
-    index[ys, xs] = np.arange(len(ys))
-    return Lattice(pos[ys, xs], np.stack([xs, ys], axis=1), index, lo, hi, float(spacing), np.asarray(hale, dtype=float))
+    return Lattice(pos[keep], grid_shape(keep.tobytes(), size), lo, hi, float(spacing), np.asarray(hale, dtype=float))
 
 
 def assign_nodes(lattice: Lattice, objects: np.ndarray, ids: np.ndarray, taken: np.ndarray | None = None) -> np.ndarray:
