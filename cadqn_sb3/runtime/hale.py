@@ -28,8 +28,8 @@ class Hale:
     """
 
     def __init__(self, position: np.ndarray, v_max: float, gain: float = HALE_GAIN, bounds: tuple[np.ndarray, np.ndarray] | None = None):
-        self.bounds = bounds
-        self.position = self._bounded(np.array(position, dtype=float))
+        self.bounds = None if bounds is None else tuple(np.asarray(b, dtype=float).tolist() for b in bounds)
+        self.position = np.array(self._bounded(*np.asarray(position, dtype=float).tolist()))
         self.velocity = np.zeros(2)
         self.gain = gain
         self.v_max = v_max
@@ -38,23 +38,33 @@ class Hale:
         """Fly one step of ``dt`` s toward the centroid of ``robots[operational]``
         (stay put if none is operational). With ``tether`` (m) it keeps the swarm intact:
         it goes no further than ``tether`` (Chebyshev) from any operational robot, where
-        the robots' spread allows it."""
+        the robots' spread allows it. (Two numbers: plain floats, not numpy.)"""
         if not operational.any():
             self.velocity = np.zeros(2)
             return
         team = robots[operational]
-        velocity = self.gain * (team.mean(axis=0) - self.position)
-        speed = float(np.hypot(*velocity))
+        x, y = self.position.tolist()
+        cx, cy = team.mean(axis=0).tolist()
+        vx, vy = self.gain * (cx - x), self.gain * (cy - y)
+        speed = float(np.hypot(vx, vy))
         if speed > self.v_max:
-            velocity *= self.v_max / speed
-        new = self.position + velocity * dt
+            scale = self.v_max / speed
+            vx, vy = vx * scale, vy * scale
+        new = [x + vx * dt, y + vy * dt]
         if tether is not None:
-            lo = team.max(axis=0) - tether
-            hi = team.min(axis=0) + tether
-            new = np.where(lo <= hi, np.clip(new, lo, hi), new)
-        new = self._bounded(new)
-        self.velocity = (new - self.position) / dt
-        self.position = new
+            lo, hi = (team.max(axis=0) - tether).tolist(), (team.min(axis=0) + tether).tolist()
+            new = [_clip(v, a, b) if a <= b else v for v, a, b in zip(new, lo, hi)]
+        nx, ny = self._bounded(*new)
+        self.velocity = np.array([(nx - x) / dt, (ny - y) / dt])
+        self.position = np.array([nx, ny])
 
-    def _bounded(self, p: np.ndarray) -> np.ndarray:
-        return p if self.bounds is None else np.clip(p, self.bounds[0], self.bounds[1])
+    def _bounded(self, x: float, y: float) -> tuple[float, float]:
+        if self.bounds is None:
+            return x, y
+        (lx, ly), (hx, hy) = self.bounds
+        return _clip(x, lx, hx), _clip(y, ly, hy)
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    """``v`` clipped to ``[lo, hi]``, as :func:`numpy.clip` does it."""
+    return min(max(v, lo), hi)

@@ -79,6 +79,7 @@ class Mission:
         self.planner = planner
         self.every = max(1, int(round(config.decision_period / config.dt)))
         self.n_steps = int(math.ceil(config.time_limit / config.dt - 1e-9))
+        self._motion = config.motion
         self._started = False
 
     # -- lifecycle -------------------------------------------------------------------
@@ -95,6 +96,7 @@ class Mission:
         inset = np.minimum(cfg.grid_half_extent + GRID_INSET, np.asarray(cfg.area, float) / 2)
         self.hale = Hale(self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset))
         self.hale_watch = StillnessTracker(1, self.robots.position, FAIL_DETECT_TIME)
+        self._in_view = np.ones((1, n), dtype=bool)  # the HALE sees every robot
         self.safety = SafetyLayer(cfg.guard) if cfg.safety else None
         self.fail_at = sorted((float(t), int(r)) for r, t in cfg.fail)
         self.step_index = 0
@@ -103,7 +105,7 @@ class Mission:
         self.distance = np.zeros(n)
         self.robot_steps = 0
         self._close = np.zeros((n, n), dtype=bool)
-        self.collisions, self.min_separation = 0, math.inf
+        self.collisions, self.min_separation, self._closest = 0, math.inf, math.inf
         self.close_onsets = np.zeros(n, dtype=np.int64)  # per robot: approaches closer than the safety distance
         self._pairs = pair_offsets(self.robots.position)
         self._new_visits: list = []
@@ -180,18 +182,18 @@ class Mission:
         guarded = self.safety.guarded(robots.position, self._pairs) if self.safety is not None else None
         if self.safety is not None:
             psi_d = self.safety.deflect(robots.position, psi_d, robots.alive & (command > 1e-6), lo, hi, cfg.v_max * cfg.dt, guarded)
-        turn(robots, psi_d, cfg.motion)
-        speed = drive_speed(robots, psi_d, command, cfg.motion)
+        turn(robots, psi_d, self._motion)
+        speed = drive_speed(robots, psi_d, command, self._motion)
         if self.safety is not None:
             speed = self.safety.limit(robots.position, robots.heading, speed, guarded, robots.direction)
             robots.speed = speed
         speed = fence(robots, speed, *self._fence(), cfg.dt)
-        self.distance += advance(robots, speed, cfg.motion)
+        self.distance += advance(robots, speed, self._motion)
         self.robot_steps += int(robots.alive.sum())
         self.step_index += 1
         self.time = round(self.step_index * cfg.dt, 9)
         self._apply_failures()
-        self.hale_watch.update(self.time, robots.position, np.ones((1, cfg.n_robots), dtype=bool))
+        self.hale_watch.update(self.time, robots.position, self._in_view)
         tether = cfg.swarm_radius + HALE_TETHER if self.planner.keeps_swarm_box else None
         self.hale.step(robots.position, ~self.hale_watch.presumed_failed(self.time)[0], cfg.dt, tether)
         self._new_visits += self.targets.capture(self.time, robots.position, self.capacity, cfg.capture_radius, robots.alive)
@@ -227,12 +229,12 @@ class Mission:
     def _corners(self, area_inset: float, half: float) -> tuple[np.ndarray, np.ndarray]:
         """The area shrunk by ``area_inset``, and for a planner that keeps the swarm box
         the box of half side ``half`` around the HALE within it, m."""
-        lo = np.full(2, area_inset)
-        hi = self._area - area_inset
-        if self.planner.keeps_swarm_box:
-            lo = np.maximum(lo, self.hale.position - half)
-            hi = np.minimum(hi, self.hale.position + half)
-        return lo, hi
+        (w, h), (x, y) = self._area.tolist(), self.hale.position.tolist()
+        lo, hi = [area_inset, area_inset], [w - area_inset, h - area_inset]
+        if self.planner.keeps_swarm_box:  # two numbers a corner: plain floats
+            lo = [max(lo[0], x - half), max(lo[1], y - half)]
+            hi = [min(hi[0], x + half), min(hi[1], y + half)]
+        return np.array(lo), np.array(hi)
 
     def _velocity_commands(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """``(N, 2)`` velocity commands toward the moving reference points, each kept in
@@ -246,7 +248,7 @@ class Mission:
         # a reference held at the region's edge does not carry the robot on across it
         feed = np.where(((reference <= lo) & (feed < 0)) | ((reference >= hi) & (feed > 0)), 0.0, feed)
         reference = np.clip(reference, lo, hi)
-        return pi_velocity(self.robots, reference, feed, self.config.motion)
+        return pi_velocity(self.robots, reference, feed, self._motion)
 
     def _count_collisions(self) -> None:
         """Pairs of operational robots closer than the safety distance (each approach
@@ -255,12 +257,15 @@ class Mission:
         self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
         d2 = np.where(self._operational_pairs(), self._pairs[1], np.inf)
         if self._n_alive > 1:
-            self.min_separation = min(self.min_separation, float(np.sqrt(d2.min())))
+            closest = float(d2.min())
+            if closest < self._closest:  # sqrt is monotone: the squares decide
+                self._closest, self.min_separation = closest, float(np.sqrt(closest))
         now = d2 < self.config.safety_distance**2
         onset = now & ~self._close
-        per_robot = onset.sum(axis=1)
-        self.collisions += int(per_robot.sum()) // 2  # onset is symmetric
-        self.close_onsets += per_robot
+        if onset.any():
+            per_robot = onset.sum(axis=1)
+            self.collisions += int(per_robot.sum()) // 2  # onset is symmetric
+            self.close_onsets += per_robot
         self._close = now
 
     def _operational_pairs(self) -> np.ndarray:

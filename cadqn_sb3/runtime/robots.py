@@ -66,7 +66,8 @@ class RobotStates:
         """``(N, 2)`` unit vectors along the headings."""
         of, unit = self._direction
         if of is not self.heading:
-            unit = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+            unit = np.empty((len(self.heading), 2))
+            unit[:, 0], unit[:, 1] = np.cos(self.heading), np.sin(self.heading)
             self._direction = (self.heading, unit)
         return unit
 
