@@ -157,9 +157,10 @@ class CadqnPlanner:
         goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
         sight = _Sight.of(obs, lattice, cfg.r_local)
         hale, in_box = obs.hale.tolist(), live & inside
+        headings = {goal: search_heading(hale, goal) for goal in map(tuple, goals)}  # most robots share the sweep's
         plans = {}
         for k in np.flatnonzero(obs.alive).tolist():
-            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), np.flatnonzero(in_box[k]), search_heading(hale, goals[k]))
+            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), np.flatnonzero(in_box[k]), headings[tuple(goals[k])])
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -198,12 +199,12 @@ class CadqnPlanner:
         neighbours it presumes failed; ``targets``: the live ones it remembers in the box;
         ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
         cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
-        cell = lattice.cell_list
+        cell = lattice.shape.cell_list
         nodes = sight.robot_nodes([k] + sight.neighbours[k])
         if k not in nodes:
             return None
         target_xy = mem.position[k, targets]
-        target_node, positions = _target_nodes(lattice, nodes.values(), target_xy, len(obs.robots) + targets)
+        target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, len(obs.robots) + targets)
         on_target = {g for g in target_node if g >= 0}
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
@@ -217,7 +218,7 @@ class CadqnPlanner:
         if targets.size:
             mates = np.array([k] + [r for r in sight.neighbours[k] if not failed[r]])
             cost = np.hypot(*(obs.robots[mates][:, None, :] - target_xy[None, :, :]).transpose(2, 0, 1))
-            forbidden = mem.excluded(k, obs.time)[np.ix_(targets, mates)].T
+            forbidden = mem.excluded(k, obs.time)[targets][:, mates].T
             forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
             assigned = allocate(cost, mem.need[k, targets], forbidden)
             choice = {int(r): int(targets[a]) for r, a in zip(mates, assigned) if a >= 0}
@@ -251,7 +252,7 @@ class CadqnPlanner:
 
         goal = goal_of(k)
         nb_cells = [cells[i] for i in nb_ids]
-        exists = lattice.numbers.__contains__
+        exists = lattice.shape.numbers.__contains__
         verdict = verdict_of(k)
         board, mutual = [], []
         if verdict.conflict:
@@ -267,7 +268,7 @@ class CadqnPlanner:
         else:
             state = conflict_free_state(own, goal)
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
-        steps = lattice.step_list[nodes[k]]
+        steps = lattice.shape.step_list[nodes[k]]
         destinations = [(positions[nodes[k]], False)] * N_ACTIONS
         moves = [a for a, free in enumerate(mask.tolist()) if free]
         for a in moves:
@@ -275,27 +276,28 @@ class CadqnPlanner:
             if g >= 0:
                 destinations[a] = (positions[g], g in on_target)
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
-        allowed = mask & self._right_of_way(k, yield_to, nodes, sight, positions, destinations, moves)
+        ends = {a: points[steps[a] if steps[a] >= 0 else nodes[k]] for a in moves if a != _STAY}
+        allowed = mask & self._right_of_way(k, yield_to, nodes, sight, points, ends)
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
             "neighbours": nb_cells, "targets": [(cell[g], int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
         }
 
-    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", positions: np.ndarray, destinations: list, moves: list[int]) -> np.ndarray:
-        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc);
-        only ``moves`` are checked (the others are not the mask's, and STAY is always
-        allowed)."""
+    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> np.ndarray:
+        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc).
+        Only the moves in ``ends`` (the mask's, less STAY, with the point each ends at)
+        are checked: the others are masked anyway, and STAY is always allowed.
+        ``points``: the node positions of this robot's (deformed) grid."""
         allowed = [True] * N_ACTIONS
         if nb_ids:
             rank = self._rank(k)
             # higher priority: keep clear of every node it can step to
-            reach = [g for r in nb_ids if self._rank(r) < rank for g in sight.lattice.step_list[nodes[r]][:_STAY] if g >= 0]
+            reach = [g for r in nb_ids if self._rank(r) < rank for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0]
             nodes_at = sight.lattice.position_list
-            avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + positions[reach].tolist()
-            for a in moves:
-                if a != _STAY:
-                    allowed[a] = _clear_of(destinations[a][0].tolist(), avoid, self.clearance**2)
+            avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + [points[g] for g in reach]
+            for a, end in ends.items():
+                allowed[a] = _clear_of(end, avoid, self.clearance**2)
         return np.array(allowed)
 
     def _rank(self, r: int) -> int:
@@ -356,16 +358,18 @@ class _Sight:
         return {r: g for r, g in zip(team, node) if g >= 0}
 
 
-def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray]:
+def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:
     """The node each target pulls onto itself (-1: none left; ``held``: the robots'
     nodes) and the node positions after that deformation (:func:`assign_nodes`,
-    :func:`deformed_positions`); without targets, the lattice's own positions."""
+    :func:`deformed_positions`), as an array and as lists; without targets, the
+    lattice's own positions."""
     if not len(ids):
-        return [], lattice.positions
+        return [], lattice.positions, lattice.position_list
     taken = np.zeros(len(lattice.positions), dtype=bool)
     taken[list(held)] = True
     node_of = assign_nodes(lattice, target_xy, ids, taken)
-    return node_of.tolist(), deformed_positions(lattice, target_xy, node_of)
+    positions = deformed_positions(lattice, target_xy, node_of)
+    return node_of.tolist(), positions, positions.tolist()
 
 
 def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -> bool:

@@ -89,8 +89,8 @@ class Beliefs:
             hit, m = np.nonzero((gap <= capture_radius + NOISE_ALLOWANCE) & near[ks])
             self.seen_visit[ks[hit], js[hit], m] = True
         self.known |= seen
-        self.position[seen] = readings.position[seen]
-        self.need[seen] = np.broadcast_to(need, seen.shape)[seen]
+        np.copyto(self.position, readings.position, where=seen[..., None])
+        np.copyto(self.need, need, where=seen)
         self.stillness.update(time, robots, near)
 
     def record_visits(self, visits: list[Visit]) -> None:

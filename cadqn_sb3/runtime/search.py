@@ -172,13 +172,11 @@ class SearchGoals:
         goals = np.repeat(self.sweep.goal(hale, time)[None, :], len(pending), axis=0)
         overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
         self.deferred_until[overdue] = time + DEFER_TIME
-        reach = np.hypot(*(positions - hale).transpose(2, 0, 1)) <= self.pursuit_range
-        wanted = pending & reach & (self.deferred_until <= time)[:, None]
-        chosen = np.full(len(pending), -1)
-        for k in np.flatnonzero(wanted.any(axis=1)):
-            js = np.flatnonzero(wanted[k])
-            chosen[k] = js[np.argmin(np.hypot(*(positions[k, js] - hale).T))]
-            goals[k] = positions[k, chosen[k]]
+        distance = np.hypot(*(positions - hale).transpose(2, 0, 1))
+        wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
+        pursue = wanted.any(axis=1)
+        chosen = np.where(pursue, np.argmin(np.where(wanted, distance, np.inf), axis=1), -1)
+        goals[pursue] = positions[pursue, chosen[pursue]]
         fresh = chosen != self.pursuing
         self.pursue_start[fresh] = time
         self.pursuing = chosen
