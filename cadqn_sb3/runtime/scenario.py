@@ -64,7 +64,7 @@ def board_toward(own: Node, robot: Node, goal: Node, exists: Callable[[Node], bo
             choices.append((min(own[axis], own[axis] + g), min(own[axis], own[axis] - g)))
     for ox in choices[0]:
         for oy in choices[1]:
-            if all(exists((ox + dx, oy + dy)) for dx in (0, 1) for dy in (0, 1)):
+            if exists((ox, oy)) and exists((ox, oy + 1)) and exists((ox + 1, oy)) and exists((ox + 1, oy + 1)):
                 return ox, oy
     return None
 
@@ -86,23 +86,29 @@ def identify(
     goal_region = region3(own, goal)
 
     def conflict_with(candidates: list[int]) -> bool:
-        nearest = min(candidates, key=lambda i: (max(abs(robots[i][0] - own[0]), abs(robots[i][1] - own[1])), i))
+        _, nearest = min((max(abs(robots[i][0] - own[0]), abs(robots[i][1] - own[1])), i) for i in candidates)
         origin = board_toward(own, robots[nearest], goal, exists)
-        if origin is not None and any(
-            origin[0] <= r[0] <= origin[0] + 1 and origin[1] <= r[1] <= origin[1] + 1 for r in robots
-        ):
-            verdict.conflict, verdict.origin = True, origin
-            return True
+        if origin is not None:
+            ox, oy = origin
+            if any(ox <= x <= ox + 1 and oy <= y <= oy + 1 for x, y in robots):
+                verdict.conflict, verdict.origin = True, origin
+                return True
         verdict.blocked.update(robots[i] for i in candidates)
         return False
 
     for t in other_targets:
         if _inside(t, goal_region):
             verdict.blocked.add(t)
-            near_t = [i for i, r in enumerate(robots) if _inside(r, region3(own, t))]
+            near_t = _within(robots, region3(own, t))
             if near_t and conflict_with(near_t):
                 return verdict
-    in_goal = [i for i, r in enumerate(robots) if _inside(r, goal_region)]
+    in_goal = _within(robots, goal_region)
     if in_goal:
         conflict_with(in_goal)
     return verdict
+
+
+def _within(nodes: Sequence[Node], region: tuple[range, range]) -> list[int]:
+    """The indices of ``nodes`` inside ``region``."""
+    xs, ys = region
+    return [i for i, (x, y) in enumerate(nodes) if x in xs and y in ys]
