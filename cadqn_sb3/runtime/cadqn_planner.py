@@ -73,7 +73,7 @@ from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.scenario import Scenario, identify
 from cadqn_sb3.runtime.search import SearchGoals, Sweep, search_heading, spread_node, step_along
-from cadqn_sb3.runtime.sensors import pairwise_distances
+from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
 #: The HALE passes a sweep point when it comes this close, m.
 SWEEP_PASS_RADIUS = 5.0
@@ -152,7 +152,8 @@ class CadqnPlanner:
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
         lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
         failed = mem.presumed_failed(obs.time)
-        inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
+        near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
+        inside = near_hale[..., 0] & near_hale[..., 1]
         live = mem.known & (mem.need > 0)
         goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
         sight = _Sight.of(obs, lattice, cfg.r_local)
@@ -217,7 +218,7 @@ class CadqnPlanner:
         choice: dict[int, int] = {}
         if targets.size:
             mates = np.array([k] + [r for r in sight.neighbours[k] if not failed[r]])
-            cost = np.hypot(*(obs.robots[mates][:, None, :] - target_xy[None, :, :]).transpose(2, 0, 1))
+            cost = pairwise_hypot(obs.robots[mates], target_xy)
             forbidden = mem.excluded(k, obs.time)[targets][:, mates].T
             forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
             assigned = allocate(cost, mem.need[k, targets], forbidden)
@@ -339,12 +340,12 @@ class _Sight:
 
     @classmethod
     def of(cls, obs: Observation, lattice: Lattice, r_local: float) -> "_Sight":
-        rel = obs.robots[None, :, :] - obs.robots[:, None, :]  # rel[r, q] = p_q - p_r
         dist = pairwise_distances(obs.robots, lattice.positions)
         nearest = np.argmin(dist, axis=1).tolist()
         return cls(
-            lattice, obs.robots.tolist(), dist, [np.flatnonzero(row).tolist() for row in obs.near],
-            (np.hypot(rel[..., 0], rel[..., 1]) <= r_local).tolist(), nearest if len(set(nearest)) == len(nearest) else None,
+            lattice, obs.robots.tolist(), dist, [[q for q, seen in enumerate(row) if seen] for row in obs.near.tolist()],
+            (pairwise_hypot(obs.robots, obs.robots).T <= r_local).tolist(),  # [r][q]: |p_q - p_r|
+            nearest if len(set(nearest)) == len(nearest) else None,
         )
 
     def robot_nodes(self, team: list[int]) -> dict[int, int]:
@@ -385,7 +386,8 @@ def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -
 
 def _signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:
     """The signs of ``goal - node``."""
-    return tuple((g > n) - (g < n) for g, n in zip(goal, node))
+    (gx, gy), (x, y) = goal, node
+    return (gx > x) - (gx < x), (gy > y) - (gy < y)
 
 
 def plan_arrays(plans: dict[int, dict | None]) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:

@@ -149,7 +149,8 @@ def build_lattice(
     pos = np.asarray(hale, dtype=float) + lattice_offsets(size, spacing)
     lo = np.maximum(np.asarray(hale) - swarm_radius, 0.0)
     hi = np.minimum(np.asarray(hale) + swarm_radius, np.asarray(area, dtype=float))
-    keep = np.all((pos >= lo - EPS) & (pos <= hi + EPS), axis=2)
+    within = (pos >= lo - EPS) & (pos <= hi + EPS)
+    keep = within[..., 0] & within[..., 1]
     return Lattice(pos[keep], grid_shape(keep.tobytes(), size), lo, hi, float(spacing), np.asarray(hale, dtype=float))
 
 

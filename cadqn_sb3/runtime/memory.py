@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cadqn_sb3.runtime.sensors import StillnessTracker, TargetReadings
+from cadqn_sb3.runtime.sensors import StillnessTracker, TargetReadings, pairwise_hypot
 from cadqn_sb3.runtime.world import Visit
 
 #: Robots sensed standing still this long are presumed failed, s.
@@ -85,7 +85,7 @@ class Beliefs:
                 self.seen_visit[k, j, watchers[np.argmin(d)]] = True
         ks, js = np.nonzero(seen & (need[None, :] > 0))
         if ks.size:
-            gap = np.hypot(*(readings.position[ks, js][:, None, :] - robots[None, :, :]).transpose(2, 0, 1))
+            gap = pairwise_hypot(readings.position[ks, js], robots)
             hit, m = np.nonzero((gap <= capture_radius + NOISE_ALLOWANCE) & near[ks])
             self.seen_visit[ks[hit], js[hit], m] = True
         self.known |= seen

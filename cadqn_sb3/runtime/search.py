@@ -83,6 +83,7 @@ class Sweep:
         self.path = path
         self.radius = radius
         self.lookahead = int(round(lookahead))
+        self._window = np.arange(self.lookahead)
         self.patience = patience
         self.progress = 0
         self.moved_at = 0.0
@@ -91,7 +92,7 @@ class Sweep:
         """Update the progress with the HALE's position at ``time`` and return the goal."""
         # look no further than the lookahead, or the progress can cut across to a later
         # stretch of the sweep that passes nearby, skipping the rest of a lane
-        ahead = (self.progress + np.arange(self.lookahead)) % len(self.path)
+        ahead = (self.progress + self._window) % len(self.path)
         d = np.hypot(*(self.path[ahead] - hale).T)
         nearest = int(np.argmin(d))
         if d[nearest] <= self.radius and nearest > 0:  # the HALE's projection on the sweep
@@ -172,7 +173,7 @@ class SearchGoals:
         goals = np.repeat(self.sweep.goal(hale, time)[None, :], len(pending), axis=0)
         overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
         self.deferred_until[overdue] = time + DEFER_TIME
-        distance = np.hypot(*(positions - hale).transpose(2, 0, 1))
+        distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
         wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
         pursue = wanted.any(axis=1)
         chosen = np.where(pursue, np.argmin(np.where(wanted, distance, np.inf), axis=1), -1)

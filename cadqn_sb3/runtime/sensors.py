@@ -18,9 +18,21 @@ import numpy as np
 
 
 def pairwise_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(len(a), len(b))`` Euclidean distances."""
-    d = a[:, None, :] - b[None, :, :]
-    return np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+    """``(len(a), len(b))`` Euclidean distances, ``sqrt(dx**2 + dy**2)`` (the gaps are
+    taken per coordinate: numpy is slow on a last axis of 2)."""
+    dx, dy = _gaps(a, b)
+    return np.sqrt(dx**2 + dy**2)
+
+
+def pairwise_hypot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(len(a), len(b))`` Euclidean distances by :func:`numpy.hypot` (which rounds
+    differently from :func:`pairwise_distances`)."""
+    return np.hypot(*_gaps(a, b))
+
+
+def _gaps(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``a[i] - b[j]`` as its x and y parts, each ``(len(a), len(b))``."""
+    return a[:, 0, None] - b[None, :, 0], a[:, 1, None] - b[None, :, 1]
 
 
 @dataclass(frozen=True)

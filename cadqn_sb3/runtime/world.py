@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cadqn_sb3.runtime.sensors import pairwise_hypot
+
 LAYOUTS = ("uniform", "clustered")
 #: The paper's cluster count range (Sec. III-B: a random 1 <= m <= 5 each mission).
 CLUSTER_RANGE = (1, 5)
@@ -119,7 +121,7 @@ class Targets:
         live = np.flatnonzero(self.need > 0)
         if live.size == 0:
             return []
-        dist = np.hypot(*(self.positions[live, None, :] - robots[None, :, :]).transpose(2, 0, 1))
+        dist = pairwise_hypot(self.positions[live], robots)
         within = dist <= radius
         if not within.any():
             return []
