@@ -27,7 +27,7 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     :param ids: ``(n,)`` robot ids, the tie-break.
     """
     targets = np.asarray(targets)
-    ox, oy = np.asarray(origin).tolist()
+    ox, oy = origin
     wanted = targets.tolist()
     goals = [(int(min(max(x, ox), ox + 1)), int(min(max(y, oy), oy + 1))) for x, y in wanted]  # clipped onto the board
     out = targets.copy()

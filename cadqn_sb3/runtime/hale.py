@@ -44,7 +44,7 @@ class Hale:
             return
         team = robots[operational]
         x, y = self.position.tolist()
-        cx, cy = team.mean(axis=0).tolist()
+        cx, cy = (np.add.reduce(team, axis=0) / len(team)).tolist()  # team.mean(axis=0), without its wrapper
         vx, vy = self.gain * (cx - x), self.gain * (cy - y)
         speed = float(np.hypot(vx, vy))
         if speed > self.v_max:
