@@ -9,6 +9,8 @@ node -- an instance the policy never saw, on which its joint moves collide.
 the board applies alike to the same picture.
 """
 
+from functools import lru_cache
+
 import numpy as np
 
 from cadqn_sb3.core.encoding import CLOCKWISE
@@ -42,9 +44,15 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
         if goals[r] in taken:
             free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
             (tx, ty), (px, py) = wanted[r], at[r]
-            near = np.hypot([tx - x for x, _ in free], [ty - y for _, y in free]).tolist()
+            near = [_length(tx - x, ty - y) for x, y in free]
             steps = [abs(px - x) + abs(py - y) for x, y in free]
             goals[r] = free[min(range(len(free)), key=lambda i: (near[i], steps[i]))]
             out[r] = goals[r]
         taken.add(goals[r])
     return out
+
+
+@lru_cache(maxsize=4096)
+def _length(dx: float, dy: float) -> float:
+    """``np.hypot(dx, dy)``, remembered: the gaps on a board are few small integers."""
+    return float(np.hypot(dx, dy))

@@ -201,7 +201,7 @@ def deformed_positions(lattice: Lattice, objects: np.ndarray, node_of: np.ndarra
     (clipped to the allowed region)."""
     pos = lattice.positions.copy()
     has = node_of >= 0
-    pos[node_of[has]] = np.clip(objects[has], lattice.lo, lattice.hi)
+    pos[node_of[has]] = objects[has].clip(lattice.lo, lattice.hi)
     return pos
 
 

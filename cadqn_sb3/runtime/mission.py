@@ -242,14 +242,14 @@ class Mission:
         relative = self._relative[:, None]
         frame = np.where(relative, self.hale.position, 0.0)
         frame_velocity = np.where(relative, self.hale.velocity, 0.0)
-        s = np.minimum((self.time - self._t0) / self._span, 1.0)  # the clock never runs before t0: s >= 0
+        s = ((self.time - self._t0) / self._span).clip(0.0, 1.0)  # ndarray.clip: np.clip without its dispatch
         reference = frame + self._start + self._travel * s[:, None]
         feed = frame_velocity + np.where((s < 1.0)[:, None], self._pace, 0.0)
         low, high = reference <= lo, reference >= hi
         if (low | high).any():  # else all strictly inside: nothing to clip
             # a reference held at the region's edge does not carry the robot on across it
             feed = np.where((low & (feed < 0)) | (high & (feed > 0)), 0.0, feed)
-            reference = np.clip(reference, lo, hi)
+            reference = reference.clip(lo, hi)
         return pi_velocity(self.robots, reference, feed, self._motion)
 
     def _count_collisions(self) -> None:

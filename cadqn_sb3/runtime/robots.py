@@ -102,7 +102,7 @@ def command_heading(state: RobotStates, velocity: np.ndarray) -> tuple[np.ndarra
 
 def turn(state: RobotStates, psi_d: np.ndarray, limits: MotionLimits) -> None:
     """Advance the headings one step toward ``psi_d`` (rate-limited), in place."""
-    rate = np.clip(limits.heading_gain * wrap_angle(psi_d - state.heading), -limits.omega_max, limits.omega_max)
+    rate = (limits.heading_gain * wrap_angle(psi_d - state.heading)).clip(-limits.omega_max, limits.omega_max)
     state.heading = wrap_angle(state.heading + rate * limits.dt * state.alive)
 
 
