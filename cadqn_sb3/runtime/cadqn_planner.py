@@ -157,11 +157,13 @@ class CadqnPlanner:
         live = mem.known & (mem.need > 0)
         goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
         sight = _Sight.of(obs, lattice, cfg.r_local)
-        hale, in_box = obs.hale.tolist(), live & inside
+        hale = obs.hale.tolist()
         headings = {goal: search_heading(hale, goal) for goal in map(tuple, goals)}  # most robots share the sweep's
+        holder, in_box = (live & inside).nonzero()  # each robot's remembered live targets in the box, by robot
+        rows = np.searchsorted(holder, np.arange(len(obs.robots) + 1)).tolist()
         plans = {}
-        for k in np.flatnonzero(obs.alive).tolist():
-            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), np.flatnonzero(in_box[k]), headings[tuple(goals[k])])
+        for k in obs.alive.nonzero()[0].tolist():
+            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), in_box[rows[k]:rows[k + 1]], headings[tuple(goals[k])])
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)

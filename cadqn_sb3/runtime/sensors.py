@@ -88,8 +88,8 @@ class StillnessTracker:
 
     def update(self, time: float, positions: np.ndarray, visible: np.ndarray) -> None:
         """Record a reading of ``positions`` by the observers where ``visible (obs, N)``."""
-        shift = self.anchor - positions[None, :, :]
-        moved = visible & (shift[..., 0] ** 2 + shift[..., 1] ** 2 > self.tolerance**2)
+        dx, dy = self.anchor[..., 0] - positions[:, 0], self.anchor[..., 1] - positions[:, 1]
+        moved = visible & (dx**2 + dy**2 > self.tolerance**2)
         np.copyto(self.anchor, positions, where=moved[..., None])
         self.moved_at[moved] = time
 

@@ -118,7 +118,7 @@ class Targets:
         """
         if self.visited.shape[1] != len(robots):
             self.visited = np.zeros((len(self.need), len(robots)), dtype=bool)
-        live = np.flatnonzero(self.need > 0)
+        live = (self.need > 0).nonzero()[0]
         if live.size == 0:
             return []
         dist = pairwise_hypot(self.positions[live], robots)
