@@ -186,13 +186,12 @@ class CadqnPlanner:
         n = self.cfg.n_robots
         offsets = obs.robots - obs.hale
         relative = np.ones(n, dtype=bool)
-        for k, a in actions.items():
-            plan = plans.get(k)
-            if plan is None:
-                continue
-            point, on_target = plan["destinations"][a if plan["allowed"][a] else _STAY]
-            offsets[k] = point if on_target else point - obs.hale
-            relative[k] = not on_target
+        moved = [(k, *plans[k]["destinations"][a if plans[k]["allowed"][a] else _STAY]) for k, a in actions.items() if plans.get(k) is not None]
+        if moved:
+            ks, points, on_target = zip(*moved)
+            points, on_target = np.array(points), np.array(on_target)
+            offsets[list(ks)] = np.where(on_target[:, None], points, points - obs.hale)
+            relative[list(ks)] = ~on_target
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 
@@ -415,8 +414,8 @@ def act_on_states(policies: PolicyPair, robots: list[int], conflict: np.ndarray,
         if not rows.size:
             continue
         chosen = np.asarray(policy.act(states[rows, :size], masks[rows]), dtype=np.int64)
-        for row, a in zip(rows, chosen):
-            if not masks[row, a]:
-                raise ValueError(f"the {'conflict' if flag else 'conflict-free'} policy chose a masked action {a}")
-            actions[robots[row]] = int(a)
+        allowed = masks[rows, chosen]
+        if not allowed.all():
+            raise ValueError(f"the {'conflict' if flag else 'conflict-free'} policy chose a masked action {chosen[allowed.argmin()]}")
+        actions.update(zip([robots[row] for row in rows.tolist()], chosen.tolist()))
     return actions
