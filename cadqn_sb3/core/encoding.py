@@ -40,7 +40,7 @@ def _region_table(
     4 x 3 node table with the lowest-indexed occupant's signs on each node (plain lists:
     the region has four nodes, so Python beats numpy's per-call cost)."""
     positions = np.asarray(positions)
-    ox, oy = np.asarray(origin).tolist()
+    ox, oy = origin
     signs = np.sign(np.asarray(targets) - positions).tolist()
     slots = [_SLOT[y - oy][x - ox] if 0 <= x - ox <= 1 and 0 <= y - oy <= 1 else -1 for x, y in positions.tolist()]
     table = [[0, 0, 0] for _ in range(4)]

@@ -31,7 +31,7 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     targets = np.asarray(targets)
     ox, oy = origin
     wanted = targets.tolist()
-    goals = [(int(min(max(x, ox), ox + 1)), int(min(max(y, oy), oy + 1))) for x, y in wanted]  # clipped onto the board
+    goals = [(int(_clip(x, ox)), int(_clip(y, oy))) for x, y in wanted]
     out = targets.copy()
     if len(set(goals)) == len(goals):
         return out
@@ -39,7 +39,7 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     taken = {g for g in goals if goals.count(g) == 1}
     shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
     shared.sort(key=lambda r: (abs(goals[r][0] - int(at[r][0])) + abs(goals[r][1] - int(at[r][1])), int(order[r])))
-    board = [(int(ox + dx), int(oy + dy)) for dx, dy in CLOCKWISE.tolist()]
+    board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
     for r in shared:
         if goals[r] in taken:
             free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
@@ -50,6 +50,15 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
             out[r] = goals[r]
         taken.add(goals[r])
     return out
+
+
+#: The board's nodes as offsets from its origin, clockwise, as plain ints.
+_CLOCKWISE = CLOCKWISE.tolist()
+
+
+def _clip(v: float, low: int) -> float:
+    """``v`` clipped onto the board's ``[low, low + 1]`` (as ``np.clip``)."""
+    return low if v < low else low + 1 if v > low + 1 else v
 
 
 @lru_cache(maxsize=4096)
