@@ -186,12 +186,13 @@ class CadqnPlanner:
         n = self.cfg.n_robots
         offsets = obs.robots - obs.hale
         relative = np.ones(n, dtype=bool)
-        moved = [(k, *plans[k]["destinations"][a if plans[k]["allowed"][a] else _STAY]) for k, a in actions.items() if plans.get(k) is not None]
-        if moved:
-            ks, points, on_target = zip(*moved)
-            points, on_target = np.array(points), np.array(on_target)
-            offsets[list(ks)] = np.where(on_target[:, None], points, points - obs.hale)
-            relative[list(ks)] = ~on_target
+        for k, a in actions.items():
+            plan = plans.get(k)
+            if plan is None:
+                continue
+            point, on_target = plan["destinations"][a if plan["allowed"][a] else _STAY]
+            offsets[k] = point if on_target else point - obs.hale
+            relative[k] = not on_target
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 

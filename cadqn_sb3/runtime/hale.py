@@ -52,7 +52,7 @@ class Hale:
             vx, vy = vx * scale, vy * scale
         new = [x + vx * dt, y + vy * dt]
         if tether is not None:
-            lo, hi = (team.max(axis=0) - tether).tolist(), (team.min(axis=0) + tether).tolist()
+            lo, hi = (np.maximum.reduce(team, axis=0) - tether).tolist(), (np.minimum.reduce(team, axis=0) + tether).tolist()
             new = [_clip(v, a, b) if a <= b else v for v, a, b in zip(new, lo, hi)]
         nx, ny = self._bounded(*new)
         self.velocity = np.array([(nx - x) / dt, (ny - y) / dt])
