@@ -58,7 +58,7 @@ _CLOCKWISE = CLOCKWISE.tolist()
 
 def _clip(v: float, low: int) -> float:
     """``v`` clipped onto the board's ``[low, low + 1]`` (as ``np.clip``)."""
-    return low if v < low else low + 1 if v > low + 1 else v
+    return min(max(v, low), low + 1)
 
 
 @lru_cache(maxsize=4096)

@@ -6,7 +6,6 @@ import numpy as np
 
 from cadqn_sb3.core.actions import MOVES, Action
 
-
 #: The moves' ``(dx, dy)`` as plain ints.
 _STEPS = MOVES.tolist()
 
