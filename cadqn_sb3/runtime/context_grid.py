@@ -33,7 +33,8 @@ class GridShape:
     """Which nodes of a ``size x size`` lattice are generated, and the tables that follow
     from that alone; one object per shape, shared by every lattice of it
     (:func:`grid_shape`), so the tables are computed once (a swarm clear of the area's
-    edges keeps one shape all mission). The arrays are read-only.
+    edges keeps one shape all mission). Shared, so read-only: the arrays are locked, and
+    the tables (lists, dicts) must not be modified either.
 
     :param index: ``(size, size)`` map ``[y, x] -> node number``, -1 where not generated.
     :param cells: ``(G, 2)`` grid coordinates ``(x, y)`` of those nodes, by node number.

@@ -59,6 +59,7 @@ class Hale:
         self.position = np.array([nx, ny])
 
     def _bounded(self, x: float, y: float) -> tuple[float, float]:
+        """The point ``(x, y)`` clipped to ``bounds`` (unchanged without them)."""
         if self.bounds is None:
             return x, y
         (lx, ly), (hx, hy) = self.bounds
