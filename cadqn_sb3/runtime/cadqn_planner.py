@@ -330,33 +330,33 @@ class _Sight:
     """What every robot's plan of one decision shares, computed once for all robots:
     the lattice, the robots' positions (``robots[r]``, lists), each robot's distances to
     the nodes (``(N, G)``), the neighbours each senses (``neighbours[r]``, ids in order),
-    whom each robot's local sensor covers (``local[r][q]``) and, when no two robots are
-    nearest one node, each robot's nearest node (``nearest[r]``; else None)."""
+    whom each robot's local sensor covers (``local[r][q]``) and each robot's nearest node
+    (``nearest[r]``)."""
 
     lattice: Lattice
     robots: list[list[float]]
     robot_dist: np.ndarray
     neighbours: list[list[int]]
     local: list[list[bool]]
-    nearest: list[int] | None
+    nearest: list[int]
 
     @classmethod
     def of(cls, obs: Observation, lattice: Lattice, r_local: float) -> "_Sight":
         dist = pairwise_distances(obs.robots, lattice.positions)
-        nearest = np.argmin(dist, axis=1).tolist()
         return cls(
             lattice, obs.robots.tolist(), dist, [[q for q, seen in enumerate(row) if seen] for row in obs.near.tolist()],
             (pairwise_hypot(obs.robots, obs.robots).T <= r_local).tolist(),  # [r][q]: |p_q - p_r|
-            nearest if len(set(nearest)) == len(nearest) else None,
+            dist.argmin(axis=1).tolist(),
         )
 
     def robot_nodes(self, team: list[int]) -> dict[int, int]:
         """The node of each robot of ``team`` (the planning robot, then the neighbours it
         senses) in the planning robot's grid, by :func:`assign_by_distance`; a robot left
-        without one is left out. If no two robots are nearest one node, that rule gives
-        every robot its nearest node, whoever plans."""
-        if self.nearest is not None:
-            return {r: self.nearest[r] for r in team}
+        without one is left out. If no two of the team are nearest one node, that rule
+        gives each its nearest node."""
+        nearest = [self.nearest[r] for r in team]
+        if len(set(nearest)) == len(team):
+            return dict(zip(team, nearest))
         node = assign_by_distance(self.robot_dist[team], np.array(team)).tolist()
         return {r: g for r, g in zip(team, node) if g >= 0}
 
