@@ -9,6 +9,8 @@ node -- an instance the policy never saw, on which its joint moves collide.
 the board applies alike to the same picture.
 """
 
+from functools import lru_cache
+
 import numpy as np
 
 from cadqn_sb3.core.encoding import CLOCKWISE
@@ -26,23 +28,40 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     :param targets: ``(n, 2)`` their targets' coordinates (may lie off the board).
     :param ids: ``(n,)`` robot ids, the tie-break.
     """
-    positions, targets = np.asarray(positions), np.asarray(targets)
-    o = np.asarray(origin)
-    goals = [(int(x), int(y)) for x, y in np.clip(targets, o, o + 1).tolist()]
+    targets = np.asarray(targets)
+    ox, oy = origin
+    wanted = targets.tolist()
+    goals = [(int(_clip(x, ox)), int(_clip(y, oy))) for x, y in wanted]
     out = targets.copy()
     if len(set(goals)) == len(goals):
         return out
+    at, order = np.asarray(positions).tolist(), np.asarray(ids).tolist()
     taken = {g for g in goals if goals.count(g) == 1}
     shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
-    shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r, 0])) + abs(goals[r][1] - int(positions[r, 1])), int(ids[r])))
-    board = [(int(o[0] + dx), int(o[1] + dy)) for dx, dy in CLOCKWISE.tolist()]
+    shared.sort(key=lambda r: (abs(goals[r][0] - int(at[r][0])) + abs(goals[r][1] - int(at[r][1])), int(order[r])))
+    board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
     for r in shared:
         if goals[r] in taken:
             free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
-            gap = targets[r] - np.array(free)
-            near = np.hypot(gap[:, 0], gap[:, 1]).tolist()
-            steps = np.abs(positions[r] - np.array(free)).sum(axis=1).tolist()
+            (tx, ty), (px, py) = wanted[r], at[r]
+            near = [_length(tx - x, ty - y) for x, y in free]
+            steps = [abs(px - x) + abs(py - y) for x, y in free]
             goals[r] = free[min(range(len(free)), key=lambda i: (near[i], steps[i]))]
             out[r] = goals[r]
         taken.add(goals[r])
     return out
+
+
+#: The board's nodes as offsets from its origin, clockwise, as plain ints.
+_CLOCKWISE = CLOCKWISE.tolist()
+
+
+def _clip(v: float, low: int) -> float:
+    """``v`` clipped onto the board's ``[low, low + 1]`` (as ``np.clip``)."""
+    return min(max(v, low), low + 1)
+
+
+@lru_cache(maxsize=4096)
+def _length(dx: float, dy: float) -> float:
+    """``np.hypot(dx, dy)``, remembered: the gaps on a board are few small integers."""
+    return float(np.hypot(dx, dy))

@@ -66,7 +66,8 @@ class RobotStates:
         """``(N, 2)`` unit vectors along the headings."""
         of, unit = self._direction
         if of is not self.heading:
-            unit = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+            unit = np.empty((len(self.heading), 2))
+            unit[:, 0], unit[:, 1] = np.cos(self.heading), np.sin(self.heading)
             self._direction = (self.heading, unit)
         return unit
 
@@ -84,6 +85,9 @@ def pi_velocity(state: RobotStates, reference: np.ndarray, feed: np.ndarray, lim
     grown = state.integral + error
     u = feed + (p + limits.ki * grown) / limits.dt
     free = np.hypot(u[:, 0], u[:, 1]) < limits.v_max
+    if free.all():  # every integral grows: the command is u
+        state.integral = grown
+        return u * state.alive[:, None]
     state.integral = np.where(free[:, None], grown, state.integral)
     return (feed + (p + limits.ki * state.integral) / limits.dt) * state.alive[:, None]
 
@@ -98,7 +102,7 @@ def command_heading(state: RobotStates, velocity: np.ndarray) -> tuple[np.ndarra
 
 def turn(state: RobotStates, psi_d: np.ndarray, limits: MotionLimits) -> None:
     """Advance the headings one step toward ``psi_d`` (rate-limited), in place."""
-    rate = np.clip(limits.heading_gain * wrap_angle(psi_d - state.heading), -limits.omega_max, limits.omega_max)
+    rate = (limits.heading_gain * wrap_angle(psi_d - state.heading)).clip(-limits.omega_max, limits.omega_max)
     state.heading = wrap_angle(state.heading + rate * limits.dt * state.alive)
 
 
@@ -120,7 +124,7 @@ def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     # the largest share of the step that stays inside (or gets no further out) on each axis
     out_lo = (nxt < lo) & (step < 0)
     out_hi = (nxt > hi) & (step > 0)
-    if not (out_lo.any() or out_hi.any()):
+    if not (out_lo | out_hi).any():
         state.speed = speed.copy()  # the whole step (share 1 on every axis)
         return state.speed
     share = np.ones_like(step)
