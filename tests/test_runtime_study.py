@@ -21,11 +21,15 @@ SIZES = [3, 6, 10, 15]
 COMPARISON = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 
 
+#: SPEC section 9's fault setting (benchmarks/mission_targets.py --faults).
+FAULTS = dict(noise=3.0, miss_prob=0.3, fail=((0, 30.0),))
+
+
 @cache
-def missions(n_robots: int, safety: bool) -> tuple:
-    cfg = replace(COMPARISON, n_robots=n_robots, safety=safety)
-    pair = load_policy_pair("extended", "default")
-    return tuple(run_mission(cfg, make_planner("cadqn", pair), seed) for seed in SEEDS)
+def missions(n_robots: int, safety: bool, faults: bool = False, planner: str = "cadqn") -> tuple:
+    cfg = replace(COMPARISON, n_robots=n_robots, safety=safety, planner=planner, **(FAULTS if faults else {}))
+    pair = load_policy_pair("extended", "default") if planner == "cadqn" else None
+    return tuple(run_mission(cfg, make_planner(planner, pair), seed) for seed in SEEDS)
 
 
 @pytest.mark.slow
@@ -61,9 +65,35 @@ def test_without_the_safety_layer_at_most_005_close_pairs_per_mission(n_robots):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n_robots", [3, 6, 10, pytest.param(15, marks=pytest.mark.xfail(strict=True, reason=MISSED + " (98 %)"))])
-def test_every_mission_completes_without_the_safety_layer(n_robots):
-    assert all(r.success for r in missions(n_robots, False))
+@pytest.mark.parametrize("safety", [False, True])
+@pytest.mark.parametrize("n_robots", SIZES)
+def test_every_mission_completes(n_robots, safety):
+    assert all(r.success for r in missions(n_robots, safety))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_robots", SIZES)
+def test_the_safety_layer_changes_at_most_10_percent_of_robot_steps(n_robots):
+    rs = missions(n_robots, True)
+    assert sum(r.interventions for r in rs) / sum(r.robot_steps for r in rs) <= 0.10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("safety", [False, pytest.param(True, marks=pytest.mark.xfail(strict=True, reason=MISSED + " (98 % with 6: the last target under the failed robot)"))])
+def test_with_faults_every_6_robot_mission_completes(safety):
+    assert all(r.success for r in missions(6, safety, faults=True))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("safety", [False, True])
+def test_with_faults_at_least_95_percent_of_15_robot_missions_complete(safety):
+    assert np.mean([r.success for r in missions(15, safety, faults=True)]) >= 0.95
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=MISSED)
+def test_cadqn_is_at_least_as_fast_as_the_coalition_with_3_robots():
+    assert np.mean([r.time for r in missions(3, True)]) <= np.mean([r.time for r in missions(3, True, planner="coalition")])
 
 
 @pytest.mark.slow
