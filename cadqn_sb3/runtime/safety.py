@@ -49,14 +49,22 @@ def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
 
 @dataclass(frozen=True)
 class Guarded:
-    """The pairs of one control step the rule can bind: ``rel[i, j] = p_j - p_i``
-    ``(N, N, 2)``, ``near`` ``(N, N)`` (inside the guard distance, not the diagonal) and
-    ``room`` ``(N, N)``: ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . rel`` robot
-    ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``)."""
+    """The pairs of one control step the rule can bind: the ordered pairs ``(i, j)`` of
+    distinct robots inside the guard distance, by ``i`` then ``j`` -- each pair's ``robot``
+    ``i``, its offset ``p_j - p_i`` as ``dx``, ``dy`` and its ``room``
+    ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . (p_j - p_i)``
+    robot ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``), all
+    ``(P,)``. The rule only ever looks at these pairs (a step without any is done at once)."""
 
-    rel: np.ndarray
-    near: np.ndarray
+    robot: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
     room: np.ndarray
+
+
+#: No robots (the deflections of a step without any).
+_NO_ROBOTS = np.zeros(0, dtype=np.int64)
+_NO_ROBOTS.flags.writeable = False
 
 
 @dataclass
@@ -72,7 +80,7 @@ class SafetyLayer:
     deflections: int = 0
     slowdowns: int = 0
     interventions: int = 0
-    _deflected: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    _deflected: np.ndarray = field(default_factory=lambda: _NO_ROBOTS, repr=False)
 
     @property
     def guard(self) -> float:
@@ -86,8 +94,9 @@ class SafetyLayer:
         rel, d2 = pairs if pairs is not None else pair_offsets(positions)
         near = d2 < self.guard**2
         np.fill_diagonal(near, False)
-        d = np.sqrt(d2)
-        return Guarded(rel, near, np.where(near, d * (d - self.safety_distance - ROUNDING_MARGIN) / 2, np.inf))
+        i, j = near.nonzero()
+        d, offset = np.sqrt(d2[i, j]), rel[i, j]
+        return Guarded(i, offset[:, 0], offset[:, 1], d * (d - self.safety_distance - ROUNDING_MARGIN) / 2)
 
     def deflect(
         self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
@@ -98,17 +107,27 @@ class SafetyLayer:
         module doc); with ``lo``/``hi`` (``(2,)``, or ``(N, 2)`` one per robot) a
         candidate may not take a robot out of that box within ``reach`` m."""
         g = guarded if guarded is not None else self.guarded(positions)
-        rows = np.flatnonzero(g.near.any(axis=1) & (step > 0))
-        if rows.size:  # a desired heading whose step keeps the rule is kept
-            rows = rows[_breaks(np.cos(psi_d[rows, None]), np.sin(psi_d[rows, None]), step[rows, None], g, rows).any(axis=1)]
-        self._deflected = rows[:0]
+        self._deflected = _NO_ROBOTS
+        pairs = np.flatnonzero(step[g.robot] > 0)  # the moving robots' pairs
+        if pairs.size == 0:
+            return psi_d
+        robot = g.robot[pairs]
+        psi = psi_d[robot]  # a desired heading whose step keeps the rule is kept
+        breaking = np.zeros(len(psi_d), dtype=bool)
+        breaking[robot[_breaks(g, pairs, np.cos(psi), np.sin(psi), step[robot])]] = True
+        rows = np.flatnonzero(breaking)
         if rows.size == 0:
             return psi_d
         angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
         cos, sin = np.cos(angles), np.sin(angles)
-        feasible = ~_breaks(cos[:, :, None], sin[:, :, None], step[rows, None, None], g, rows, candidates=True).any(axis=2)
+        mine = breaking[robot]  # the pairs of the robots in rows, and each one's row
+        pairs, robot = pairs[mine], robot[mine]
+        row = np.searchsorted(rows, robot)
+        broken = np.zeros(angles.shape, dtype=bool)
+        np.logical_or.at(broken, row, _breaks(g, pairs, cos[row], sin[row], step[robot, None]))
+        feasible = ~broken
         if lo is not None and hi is not None:
-            lo, hi = (np.broadcast_to(b, positions.shape)[rows] for b in (lo, hi))
+            lo, hi = (b[rows] if np.ndim(b) == 2 else np.asarray(b)[None, :] for b in (lo, hi))
             outward = np.zeros(angles.shape, dtype=bool)
             for axis, unit in enumerate((cos, sin)):
                 ahead = positions[rows, axis, None] + reach * unit
@@ -128,28 +147,31 @@ class SafetyLayer:
         :meth:`guarded` of these positions, ``direction``: the unit vectors of
         ``heading``, if already computed)."""
         g = guarded if guarded is not None else self.guarded(positions)
-        deflected, self._deflected = self._deflected, self._deflected[:0]
-        rows = np.flatnonzero(g.near.any(axis=1) & (speed > 0))
-        if rows.size == 0:
+        deflected, self._deflected = self._deflected, _NO_ROBOTS
+        pairs = np.flatnonzero(speed[g.robot] > 0)  # the moving robots' pairs
+        if pairs.size == 0:
             self.interventions += deflected.size
             return speed
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
-        toward = h[rows, None, 0] * g.rel[rows, :, 0] + h[rows, None, 1] * g.rel[rows, :, 1]  # (r, N)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cap = np.where(g.near[rows] & (toward > 0), np.maximum(g.room[rows], 0.0) / (toward * self.dt), np.inf).min(axis=1)
+        robot = g.robot[pairs]
+        toward = h[robot, 0] * g.dx[pairs] + h[robot, 1] * g.dy[pairs]
+        closing = toward > 0
+        cap = np.full(len(speed), np.inf)
+        np.minimum.at(cap, robot[closing], np.maximum(g.room[pairs[closing]], 0.0) / (toward[closing] * self.dt))
+        slow = cap < speed
         capped = speed.copy()
-        slow = cap < speed[rows]
-        capped[rows[slow]] = cap[slow]
+        capped[slow] = cap[slow]
         self.slowdowns += int(slow.sum())
-        self.interventions += np.union1d(deflected, rows[slow]).size
+        slow[deflected] = True  # now: the robot-steps changed either way
+        self.interventions += int(slow.sum())
         return capped
 
 
-def _breaks(x: np.ndarray, y: np.ndarray, step: np.ndarray, g: Guarded, rows: np.ndarray, candidates: bool = False) -> np.ndarray:
-    """Whether steps of length ``step`` along the directions ``(x, y)`` of robots ``rows``
-    close on a guarded neighbour by more than the rule allows: ``(r, N)``, or
-    ``(r, C, N)`` for candidate directions (``candidates``)."""
-    rel, near, room = (a[rows] for a in (g.rel, g.near, g.room))
-    if candidates:
-        rel, near, room = rel[:, None], near[:, None], room[:, None]
-    return near & (step * (x * rel[..., 0] + y * rel[..., 1]) > room)
+def _breaks(g: Guarded, pairs: np.ndarray, x: np.ndarray, y: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Whether steps of length ``step`` along the directions ``(x, y)`` close on the
+    neighbour of each of ``pairs`` (indices into ``g``) by more than the rule allows:
+    ``(P,)`` for one direction a pair, ``(P, C)`` for ``C`` candidate directions."""
+    dx, dy, room = g.dx[pairs], g.dy[pairs], g.room[pairs]
+    if x.ndim == 2:
+        dx, dy, room = dx[:, None], dy[:, None], room[:, None]
+    return step * (x * dx + y * dy) > room
