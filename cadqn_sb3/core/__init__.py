@@ -12,10 +12,11 @@ from cadqn_sb3.core.encoding import (
     FREE_STATE_SIZE,
     conflict_free_state,
     conflict_state,
+    conflict_state_of,
     conflict_states,
     sign,
 )
-from cadqn_sb3.core.goals import distinct_targets
+from cadqn_sb3.core.goals import distinct_goals, distinct_targets
 from cadqn_sb3.core.masks import move_mask
 
 __all__ = [
@@ -30,7 +31,9 @@ __all__ = [
     "collision_pairs",
     "conflict_free_state",
     "conflict_state",
+    "conflict_state_of",
     "conflict_states",
+    "distinct_goals",
     "distinct_targets",
     "has_collision",
     "move_mask",

@@ -33,21 +33,24 @@ def conflict_free_state(position: np.ndarray, target: np.ndarray) -> np.ndarray:
 _SLOT = ((0, 1), (3, 2))
 
 
-def _region_table(
-    positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray
-) -> tuple[list, list[int], list[list]]:
-    """Each robot's target signs, its clockwise slot in the region (-1: outside), and the
-    4 x 3 node table with the lowest-indexed occupant's signs on each node (plain lists:
-    the region has four nodes, so Python beats numpy's per-call cost)."""
-    positions = np.asarray(positions)
+def _region_table(cells: list, signs: list, origin: tuple[int, int] | np.ndarray) -> tuple[list[int], list[list]]:
+    """Each robot's clockwise slot in the region (-1: outside) and the 4 x 3 node table
+    with the lowest-indexed occupant's target signs on each node, from the robots' nodes
+    and target signs as plain lists (the region has four nodes, so Python beats numpy's
+    per-call cost)."""
     ox, oy = origin
-    signs = np.sign(np.asarray(targets) - positions).tolist()
-    slots = [_SLOT[y - oy][x - ox] if 0 <= x - ox <= 1 and 0 <= y - oy <= 1 else -1 for x, y in positions.tolist()]
+    slots = [_SLOT[y - oy][x - ox] if 0 <= x - ox <= 1 and 0 <= y - oy <= 1 else -1 for x, y in cells]
     table = [[0, 0, 0] for _ in range(4)]
     for r in reversed(range(len(slots))):
         if slots[r] >= 0:
             table[slots[r]] = [*signs[r], 0]
-    return signs, slots, table
+    return slots, table
+
+
+def _cells_and_signs(positions: np.ndarray, targets: np.ndarray) -> tuple[list, list]:
+    """The robots' nodes and their targets' signs (:func:`sign`'s values), as lists."""
+    positions = np.asarray(positions)
+    return positions.tolist(), np.sign(np.asarray(targets) - positions).tolist()
 
 
 def _own_row(table: list[list], slot: int, own_signs: list) -> list:
@@ -68,7 +71,8 @@ def conflict_states(
     A node holding several robots (only after a collision) shows the robot itself on its
     own node, else the lowest-indexed occupant.
     """
-    signs, slots, table = _region_table(positions, targets, origin)
+    cells, signs = _cells_and_signs(positions, targets)
+    slots, table = _region_table(cells, signs, origin)
     rows = [_own_row(table, s, signs[i]) if s >= 0 else [0] * CONFLICT_STATE_SIZE for i, s in enumerate(slots)]
     return np.array(rows, dtype=np.float32).reshape(len(slots), CONFLICT_STATE_SIZE)
 
@@ -84,7 +88,14 @@ def conflict_state(
 
     Raises ``ValueError`` if robot ``own`` is not in the region.
     """
-    signs, slots, table = _region_table(positions, targets, origin)
+    return conflict_state_of(own, *_cells_and_signs(positions, targets), origin)
+
+
+def conflict_state_of(own: int, cells: list, signs: list, origin: tuple[int, int] | np.ndarray = (0, 0)) -> np.ndarray:
+    """:func:`conflict_state` from plain lists, for a caller with a few robots at hand:
+    each robot's node ``cells[r]`` and its target's signs ``signs[r]`` (-1, 0 or 1 a
+    coordinate, :func:`sign`'s values)."""
+    slots, table = _region_table(cells, signs, origin)
     if slots[own] < 0:
-        raise ValueError(f"robot {own} at {np.asarray(positions)[own].tolist()} is not in the 2x2 region at {list(origin)}")
+        raise ValueError(f"robot {own} at {list(cells[own])} is not in the 2x2 region at {list(origin)}")
     return np.array(_own_row(table, slots[own], signs[own]), dtype=np.float32)

@@ -29,21 +29,27 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     :param ids: ``(n,)`` robot ids, the tie-break.
     """
     targets = np.asarray(targets)
+    goals = distinct_goals(np.asarray(positions).tolist(), targets.tolist(), origin, np.asarray(ids).tolist())
+    return np.array(goals, dtype=targets.dtype).reshape(targets.shape)
+
+
+def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.ndarray, ids: list[int]) -> list:
+    """:func:`distinct_targets` on plain lists (``positions`` and ``targets``: pairs of
+    numbers, ``ids``: ints), for a caller with a few robots at hand: a new list of the
+    targets, each one replaced a board node ``(x, y)`` of ints."""
     ox, oy = origin
-    wanted = targets.tolist()
-    goals = [(int(_clip(x, ox)), int(_clip(y, oy))) for x, y in wanted]
-    out = targets.copy()
+    goals = [(int(_clip(x, ox)), int(_clip(y, oy))) for x, y in targets]
+    out = list(targets)
     if len(set(goals)) == len(goals):
         return out
-    at, order = np.asarray(positions).tolist(), np.asarray(ids).tolist()
     taken = {g for g in goals if goals.count(g) == 1}
     shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
-    shared.sort(key=lambda r: (abs(goals[r][0] - int(at[r][0])) + abs(goals[r][1] - int(at[r][1])), int(order[r])))
+    shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r][0])) + abs(goals[r][1] - int(positions[r][1])), int(ids[r])))
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
     for r in shared:
         if goals[r] in taken:
             free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
-            (tx, ty), (px, py) = wanted[r], at[r]
+            (tx, ty), (px, py) = targets[r], positions[r]
             near = [_length(tx - x, ty - y) for x, y in free]
             steps = [abs(px - x) + abs(py - y) for x, y in free]
             goals[r] = free[min(range(len(free)), key=lambda i: (near[i], steps[i]))]

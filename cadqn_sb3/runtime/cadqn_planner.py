@@ -61,8 +61,8 @@ from cadqn_sb3.core import (
     MOVES,
     N_ACTIONS,
     conflict_free_state,
-    conflict_state,
-    distinct_targets,
+    conflict_state_of,
+    distinct_goals,
     move_mask,
 )
 from cadqn_sb3.runtime.allocation import allocate
@@ -92,6 +92,9 @@ MOVE_SHARE = 0.8
 #: Extra room beyond the safety distance a move must keep from other robots, m.
 CLEARANCE_MARGIN = 1.5
 _STAY = 4
+#: The move mask at each node of a 2x2 conflict board (offsets from its origin), made
+#: once (each plan gets a copy).
+_BOARD_MASKS = {(x, y): move_mask((x, y), 2, 2) for x in (0, 1) for y in (0, 1)}
 
 
 class CadqnPlanner:
@@ -266,13 +269,12 @@ class CadqnPlanner:
         if verdict.conflict:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
-            pos = np.array([own] + [cells[r] for r in board])
-            tgt = np.array([goal] + [goal_of(r) for r in board])
-            tgt = distinct_targets(pos, tgt, (ox, oy), np.array([k] + board))
+            pos = [own] + [cells[r] for r in board]
+            tgt = distinct_goals(pos, [goal] + [goal_of(r) for r in board], (ox, oy), [k] + board)
             # the mates left to the policy ("mutual": only those it pictures on this board)
             mutual = [r for r in board if cfg.right_of_way != "mutual" or ((v := verdict_of(r)).conflict and v.origin == verdict.origin)]
-            state = conflict_state(0, pos, tgt, (ox, oy))
-            mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
+            state = conflict_state_of(0, pos, [_signs(t, p) for p, t in zip(pos, tgt)], (ox, oy))
+            mask = _BOARD_MASKS[own[0] - ox, own[1] - oy].copy()
         else:
             state = conflict_free_state(own, goal)
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
