@@ -23,6 +23,7 @@ intervention.
 """
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,6 +35,8 @@ ROUNDING_MARGIN = 1e-6
 _OFFSETS = np.array([0.0] + [s * k * 2 * np.pi / N_DIRECTIONS for k in range(1, N_DIRECTIONS // 2 + 1) for s in (-1, 1)])[
     :N_DIRECTIONS
 ]
+#: The first candidate, the desired heading (kept even where it leaves the allowed region).
+_DESIRED = np.arange(N_DIRECTIONS) == 0
 
 
 def pair_offsets(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -47,19 +50,22 @@ def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
     return safety_distance + 2.0 * v_max * dt
 
 
-@dataclass(frozen=True)
-class Guarded:
+class Guarded(NamedTuple):
     """The pairs of one control step the rule can bind: the ordered pairs ``(i, j)`` of
     distinct robots inside the guard distance, by ``i`` then ``j`` -- each pair's ``robot``
     ``i``, its offset ``p_j - p_i`` as ``dx``, ``dy`` and its ``room``
     ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . (p_j - p_i)``
     robot ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``), all
-    ``(P,)``. The rule only ever looks at these pairs (a step without any is done at once)."""
+    ``(P,)``; and the robots that have pairs, ``rows`` ``(R,)`` in order, with the index of
+    each one's first pair, ``starts`` (its pairs run to the next one's). The rule only ever
+    looks at these pairs (a step without any is done at once)."""
 
     robot: np.ndarray
     dx: np.ndarray
     dy: np.ndarray
     room: np.ndarray
+    rows: np.ndarray
+    starts: np.ndarray
 
 
 #: No robots (the deflections of a step without any).
@@ -96,7 +102,9 @@ class SafetyLayer:
         np.fill_diagonal(near, False)
         i, j = near.nonzero()
         d, offset = np.sqrt(d2[i, j]), rel[i, j]
-        return Guarded(i, offset[:, 0], offset[:, 1], d * (d - self.safety_distance - ROUNDING_MARGIN) / 2)
+        rows = np.flatnonzero(near.any(axis=1))
+        room = d * (d - self.safety_distance - ROUNDING_MARGIN) / 2
+        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, np.searchsorted(i, rows))
 
     def deflect(
         self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
@@ -108,31 +116,22 @@ class SafetyLayer:
         candidate may not take a robot out of that box within ``reach`` m."""
         g = guarded if guarded is not None else self.guarded(positions)
         self._deflected = _NO_ROBOTS
-        pairs = np.flatnonzero(step[g.robot] > 0)  # the moving robots' pairs
-        if pairs.size == 0:
+        if g.rows.size == 0:
             return psi_d
-        robot = g.robot[pairs]
-        psi = psi_d[robot]  # a desired heading whose step keeps the rule is kept
-        breaking = np.zeros(len(psi_d), dtype=bool)
-        breaking[robot[_breaks(g, pairs, np.cos(psi), np.sin(psi), step[robot])]] = True
-        rows = np.flatnonzero(breaking)
-        if rows.size == 0:
-            return psi_d
-        angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
+        angles = psi_d[g.robot, None] + _OFFSETS[None, :]  # (P, C): each pair's robot's candidates, the desired heading first
         cos, sin = np.cos(angles), np.sin(angles)
-        mine = breaking[robot]  # the pairs of the robots in rows, and each one's row
-        pairs, robot = pairs[mine], robot[mine]
-        row = np.searchsorted(rows, robot)
-        broken = np.zeros(angles.shape, dtype=bool)
-        np.logical_or.at(broken, row, _breaks(g, pairs, cos[row], sin[row], step[robot, None]))
-        feasible = ~broken
+        broken = np.logical_or.reduceat(step[g.robot, None] * (cos * g.dx[:, None] + sin * g.dy[:, None]) > g.room[:, None], g.starts)
+        turning = broken[:, 0] & (step[g.rows] > 0)  # (R,): a desired heading whose step keeps the rule is kept
+        if not turning.any():
+            return psi_d
+        rows, first_pair, feasible = g.rows[turning], g.starts[turning], ~broken[turning]
+        angles, cos, sin = angles[first_pair], cos[first_pair], sin[first_pair]  # (r, C)
         if lo is not None and hi is not None:
-            lo, hi = (b[rows] if np.ndim(b) == 2 else np.asarray(b)[None, :] for b in (lo, hi))
-            outward = np.zeros(angles.shape, dtype=bool)
-            for axis, unit in enumerate((cos, sin)):
-                ahead = positions[rows, axis, None] + reach * unit
-                outward |= ((ahead < lo[:, axis, None]) & (unit < 0)) | ((ahead > hi[:, axis, None]) & (unit > 0))
-            feasible &= ~outward | (np.arange(len(_OFFSETS)) == 0)[None, :]
+            lo, hi = (b[rows, :, None] if np.ndim(b) == 2 else np.asarray(b)[None, :, None] for b in (lo, hi))
+            unit = np.stack((cos, sin), axis=1)  # (r, 2, C)
+            ahead = positions[rows, :, None] + reach * unit
+            outward = (((ahead < lo) & (unit < 0)) | ((ahead > hi) & (unit > 0))).any(axis=1)
+            feasible &= ~outward | _DESIRED
         first = np.argmax(feasible, axis=1)
         change = feasible.any(axis=1) & (first > 0)
         out = psi_d.copy()
@@ -148,16 +147,17 @@ class SafetyLayer:
         ``heading``, if already computed)."""
         g = guarded if guarded is not None else self.guarded(positions)
         deflected, self._deflected = self._deflected, _NO_ROBOTS
-        pairs = np.flatnonzero(speed[g.robot] > 0)  # the moving robots' pairs
-        if pairs.size == 0:
+        if g.rows.size == 0:
             self.interventions += deflected.size
             return speed
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
-        robot = g.robot[pairs]
-        toward = h[robot, 0] * g.dx[pairs] + h[robot, 1] * g.dy[pairs]
-        closing = toward > 0
+        unit = h[g.robot]
+        toward = unit[:, 0] * g.dx + unit[:, 1] * g.dy
+        # the speed each pair allows (none where the heading does not close on the
+        # neighbour; every cap is >= 0, so a robot standing still is never capped)
+        allows = np.divide(np.maximum(g.room, 0.0), toward * self.dt, out=np.full(len(toward), np.inf), where=toward > 0)
         cap = np.full(len(speed), np.inf)
-        np.minimum.at(cap, robot[closing], np.maximum(g.room[pairs[closing]], 0.0) / (toward[closing] * self.dt))
+        cap[g.rows] = np.minimum.reduceat(allows, g.starts)
         slow = cap < speed
         capped = speed.copy()
         capped[slow] = cap[slow]
@@ -165,13 +165,3 @@ class SafetyLayer:
         slow[deflected] = True  # now: the robot-steps changed either way
         self.interventions += int(slow.sum())
         return capped
-
-
-def _breaks(g: Guarded, pairs: np.ndarray, x: np.ndarray, y: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """Whether steps of length ``step`` along the directions ``(x, y)`` close on the
-    neighbour of each of ``pairs`` (indices into ``g``) by more than the rule allows:
-    ``(P,)`` for one direction a pair, ``(P, C)`` for ``C`` candidate directions."""
-    dx, dy, room = g.dx[pairs], g.dy[pairs], g.room[pairs]
-    if x.ndim == 2:
-        dx, dy, room = dx[:, None], dy[:, None], room[:, None]
-    return step * (x * dx + y * dy) > room
