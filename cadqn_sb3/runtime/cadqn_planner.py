@@ -155,7 +155,10 @@ class CadqnPlanner:
         doc): own and goal cells, SI verdict, board, state, mask, each action's
         destination; None for a robot left without a node. Also kept in ``last_plans``."""
         cfg, mem = self.cfg, self.beliefs
-        self._tick = int(round(obs.time / cfg.decision_period))
+        tick = int(round(obs.time / cfg.decision_period))
+        # each robot's priority this tick (0 first): ids in order, rotating by one each
+        # tick, so no robot is held back for long (every robot counts the ticks alike)
+        self._ranks = [(r - tick) % cfg.n_robots for r in range(cfg.n_robots)]
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
         lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
@@ -227,12 +230,12 @@ class CadqnPlanner:
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
         choice: dict[int, int] = {}
         if targets.size:
-            mates = np.array([k] + [r for r in sight.neighbours[k] if not failed[r]])
+            mates = [k] + [r for r in sight.neighbours[k] if not failed[r]]
             cost = pairwise_hypot(obs.robots[mates], target_xy)
             forbidden = mem.excluded(k, obs.time)[targets][:, mates].T
             forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
             assigned = allocate(cost, mem.need[k, targets], forbidden)
-            choice = {int(r): int(targets[a]) for r, a in zip(mates, assigned) if a >= 0}
+            choice = {r: target_ids[a] for r, a in zip(mates, assigned.tolist()) if a >= 0}
             mem.note_allocation(k, choice, obs.time)
 
         def target_cell(j: int) -> tuple[int, int]:
@@ -280,40 +283,36 @@ class CadqnPlanner:
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
         steps = lattice.shape.step_list[nodes[k]]
         destinations = [(positions[nodes[k]], False)] * N_ACTIONS
-        moves = [a for a, free in enumerate(mask.tolist()) if free]
+        available = mask.tolist()
+        moves = [a for a, free in enumerate(available) if free]
         for a in moves:
             g = steps[a]
             if g >= 0:
                 destinations[a] = (positions[g], g in on_target)
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
         ends = {a: points[steps[a] if steps[a] >= 0 else nodes[k]] for a in moves if a != _STAY}
-        allowed = mask & self._right_of_way(k, yield_to, nodes, sight, points, ends)
+        allowed = np.array([free and clear for free, clear in zip(available, self._right_of_way(k, yield_to, nodes, sight, points, ends))])
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
             "neighbours": nb_cells, "targets": [(cell[g], int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
         }
 
-    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> np.ndarray:
-        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc).
+    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> list[bool]:
+        """Per action (5): whether the right-of-way rule allows the move (see the module doc).
         Only the moves in ``ends`` (the mask's, less STAY, with the point each ends at)
         are checked: the others are masked anyway, and STAY is always allowed.
         ``points``: the node positions of this robot's (deformed) grid."""
         allowed = [True] * N_ACTIONS
         if nb_ids:
-            rank = self._rank(k)
+            rank = self._ranks
             # higher priority: keep clear of every node it can step to
-            reach = [g for r in nb_ids if self._rank(r) < rank for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0]
+            reach = [g for r in nb_ids if rank[r] < rank[k] for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0]
             nodes_at = sight.lattice.position_list
             avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + [points[g] for g in reach]
             for a, end in ends.items():
                 allowed[a] = _clear_of(end, avoid, self.clearance**2)
-        return np.array(allowed)
-
-    def _rank(self, r: int) -> int:
-        """Robot ``r``'s priority this tick (0 first): ids in order, rotating by one each
-        tick, so no robot is held back for long (every robot counts the ticks alike)."""
-        return (r - self._tick) % self.cfg.n_robots
+        return allowed
 
     def _measure_agreement(self, plans: dict) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
