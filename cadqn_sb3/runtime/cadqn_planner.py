@@ -52,6 +52,7 @@ it takes itself (the swarm searches together).
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -272,11 +273,9 @@ class CadqnPlanner:
         if verdict.conflict:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
-            pos = [own] + [cells[r] for r in board]
-            tgt = distinct_goals(pos, [goal] + [goal_of(r) for r in board], (ox, oy), [k] + board)
+            state = _board_state((own, *(cells[r] for r in board)), (goal, *map(goal_of, board)), (ox, oy), (k, *board)).copy()
             # the mates left to the policy ("mutual": only those it pictures on this board)
             mutual = [r for r in board if cfg.right_of_way != "mutual" or ((v := verdict_of(r)).conflict and v.origin == verdict.origin)]
-            state = conflict_state_of(0, pos, [_signs(t, p) for p, t in zip(pos, tgt)], (ox, oy))
             mask = _BOARD_MASKS[own[0] - ox, own[1] - oy].copy()
         else:
             state = conflict_free_state(own, goal)
@@ -379,6 +378,17 @@ def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, 
     node_of = assign_nodes(lattice, target_xy, ids, taken)
     positions = deformed_positions(lattice, target_xy, node_of)
     return node_of.tolist(), positions, positions.tolist()
+
+
+@lru_cache(maxsize=4096)
+def _board_state(cells: tuple, goals: tuple, origin: tuple[int, int], ids: tuple) -> np.ndarray:
+    """The conflict state of the first of the robots ``ids`` at ``cells`` on the board at
+    ``origin``, heading for ``goals`` made distinct (:func:`~cadqn_sb3.core.distinct_goals`),
+    remembered: boards recur from decision to decision (read-only; a plan takes a copy)."""
+    distinct = distinct_goals(cells, goals, origin, ids)
+    state = conflict_state_of(0, cells, [_signs(t, p) for p, t in zip(cells, distinct)], origin)
+    state.flags.writeable = False
+    return state
 
 
 def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -> bool:

@@ -168,8 +168,7 @@ def assign_nodes(lattice: Lattice, objects: np.ndarray, ids: np.ndarray, taken: 
 def assign_by_distance(dist: np.ndarray, ids: np.ndarray, taken: np.ndarray | None = None) -> np.ndarray:
     """:func:`assign_nodes` from the ``(K, G)`` object-node distances (not modified)."""
     k, g = dist.shape
-    taken = np.zeros(g, dtype=bool) if taken is None else taken.copy()
-    free = g - int(taken.sum())
+    free = g if taken is None else g - int(taken.sum())
     if k == 0 or free == 0:
         return np.full(k, -1, dtype=np.int64)
     if free < g:
@@ -184,17 +183,19 @@ def assign_by_distance(dist: np.ndarray, ids: np.ndarray, taken: np.ndarray | No
     rows = np.repeat(np.arange(k), width)
     cols = near.ravel()
     order = np.lexsort((cols, np.asarray(ids)[rows], dist[rows, cols]))
-    node_of = np.full(k, -1, dtype=np.int64)
+    node_of = [-1] * k
+    used = [False] * g if taken is None else taken.tolist()
     left = min(k, free)
-    for flat in order:
-        r, c = rows[flat], cols[flat]
-        if node_of[r] < 0 and not taken[c]:
+    cols = cols.tolist()
+    for flat in order.tolist():  # the pair's object is flat // width (the rows above)
+        r, c = flat // width, cols[flat]
+        if node_of[r] < 0 and not used[c]:
             node_of[r] = c
-            taken[c] = True
+            used[c] = True
             left -= 1
             if left == 0:
                 break
-    return node_of
+    return np.array(node_of, dtype=np.int64)
 
 
 def deformed_positions(lattice: Lattice, objects: np.ndarray, node_of: np.ndarray) -> np.ndarray:

@@ -38,8 +38,13 @@ def _sign(v: int) -> int:
 
 
 def _span(own: int, toward: int, width: int) -> range:
-    s = _sign(toward - own)
-    return range(own - 1, own + 2) if s == 0 else range(min(own, own + (width - 1) * s), max(own, own + (width - 1) * s) + 1)
+    """``width`` coordinates from ``own`` on, stepping toward ``toward``; the three
+    around ``own`` where it is level."""
+    if toward > own:
+        return range(own, own + width)
+    if toward < own:
+        return range(own - width + 1, own + 1)
+    return range(own - 1, own + 2)
 
 
 def region3(own: Node, toward: Node) -> tuple[range, range]:
@@ -86,13 +91,15 @@ def identify(
     goal_region = region3(own, goal)
 
     def conflict_with(candidates: list[int]) -> bool:
-        _, nearest = min((max(abs(robots[i][0] - own[0]), abs(robots[i][1] - own[1])), i) for i in candidates)
+        x0, y0 = own
+        _, nearest = min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])
         origin = board_toward(own, robots[nearest], goal, exists)
         if origin is not None:
             ox, oy = origin
-            if any(ox <= x <= ox + 1 and oy <= y <= oy + 1 for x, y in robots):
-                verdict.conflict, verdict.origin = True, origin
-                return True
+            for x, y in robots:
+                if ox <= x <= ox + 1 and oy <= y <= oy + 1:
+                    verdict.conflict, verdict.origin = True, origin
+                    return True
         verdict.blocked.update(robots[i] for i in candidates)
         return False
 
