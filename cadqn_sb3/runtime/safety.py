@@ -56,9 +56,10 @@ class Guarded(NamedTuple):
     ``i``, its offset ``p_j - p_i`` as ``dx``, ``dy`` and its ``room``
     ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . (p_j - p_i)``
     robot ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``), all
-    ``(P,)``; and the robots that have pairs, ``rows`` ``(R,)`` in order, with the index of
-    each one's first pair, ``starts`` (its pairs run to the next one's). The rule only ever
-    looks at these pairs (a step without any is done at once)."""
+    ``(P,)``; the robots that have pairs, ``rows`` ``(R,)`` in order, with the index of each
+    one's first pair, ``starts`` (its pairs run to the next one's), and each pair's
+    robot's place in ``rows``, ``row`` ``(P,)``. The rule only ever looks at these pairs (a
+    step without any is done at once)."""
 
     robot: np.ndarray
     dx: np.ndarray
@@ -66,6 +67,7 @@ class Guarded(NamedTuple):
     room: np.ndarray
     rows: np.ndarray
     starts: np.ndarray
+    row: np.ndarray
 
 
 #: No robots (the deflections of a step without any).
@@ -104,7 +106,7 @@ class SafetyLayer:
         d, offset = np.sqrt(d2[i, j]), rel[i, j]
         rows = np.flatnonzero(near.any(axis=1))
         room = d * (d - self.safety_distance - ROUNDING_MARGIN) / 2
-        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, np.searchsorted(i, rows))
+        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, np.searchsorted(i, rows), np.searchsorted(rows, i))
 
     def deflect(
         self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
@@ -118,14 +120,19 @@ class SafetyLayer:
         self._deflected = _NO_ROBOTS
         if g.rows.size == 0:
             return psi_d
-        angles = psi_d[g.robot, None] + _OFFSETS[None, :]  # (P, C): each pair's robot's candidates, the desired heading first
-        cos, sin = np.cos(angles), np.sin(angles)
-        broken = np.logical_or.reduceat(step[g.robot, None] * (cos * g.dx[:, None] + sin * g.dy[:, None]) > g.room[:, None], g.starts)
-        turning = broken[:, 0] & (step[g.rows] > 0)  # (R,): a desired heading whose step keeps the rule is kept
+        i = g.robot
+        x, y = np.cos(psi_d), np.sin(psi_d)  # the desired headings first: one whose step keeps the rule is kept
+        turning = np.logical_or.reduceat(step[i] * (x[i] * g.dx + y[i] * g.dy) > g.room, g.starts) & (step[g.rows] > 0)
         if not turning.any():
             return psi_d
-        rows, first_pair, feasible = g.rows[turning], g.starts[turning], ~broken[turning]
-        angles, cos, sin = angles[first_pair], cos[first_pair], sin[first_pair]  # (r, C)
+        rows = g.rows[turning]  # (r,) and their pairs
+        mine = turning[g.row]
+        i, dx, dy, room = i[mine], g.dx[mine, None], g.dy[mine, None], g.room[mine, None]
+        row = np.searchsorted(rows, i)
+        angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C), the desired heading first
+        cos, sin = np.cos(angles), np.sin(angles)
+        broken = step[i, None] * (cos[row] * dx + sin[row] * dy) > room  # (p, C)
+        feasible = ~np.logical_or.reduceat(broken, np.searchsorted(i, rows))
         if lo is not None and hi is not None:
             lo, hi = (b[rows, :, None] if np.ndim(b) == 2 else np.asarray(b)[None, :, None] for b in (lo, hi))
             unit = np.stack((cos, sin), axis=1)  # (r, 2, C)
