@@ -53,6 +53,7 @@ it takes itself (the swarm searches together).
 from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import lru_cache
+from itertools import pairwise
 
 import numpy as np
 
@@ -70,7 +71,6 @@ from cadqn_sb3.runtime.allocation import allocate
 from cadqn_sb3.runtime.context_grid import (
     Lattice,
     assign_by_distance,
-    assign_nodes,
     build_lattice,
     deformed_positions,
 )
@@ -171,11 +171,10 @@ class CadqnPlanner:
         sight = _Sight.of(obs, lattice, cfg.r_local)
         hale = obs.hale.tolist()
         headings = {goal: search_heading(hale, goal) for goal in map(tuple, goals)}  # most robots share the sweep's
-        holder, in_box = (live & inside).nonzero()  # each robot's remembered live targets in the box, by robot
-        rows = np.searchsorted(holder, np.arange(len(obs.robots) + 1)).tolist()
+        box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         plans = {}
         for k in obs.alive.nonzero()[0].tolist():
-            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), in_box[rows[k]:rows[k + 1]], headings[tuple(goals[k])])
+            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), box, headings[tuple(goals[k])])
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -208,18 +207,19 @@ class CadqnPlanner:
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], targets: np.ndarray, heading: tuple[int, int] | None) -> dict | None:
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box", heading: tuple[int, int] | None) -> dict | None:
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
         destination of each action; None if no node is left for it. ``failed``: the
-        neighbours it presumes failed; ``targets``: the live ones it remembers in the box;
-        ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
+        neighbours it presumes failed; ``box``: the live targets each robot remembers in
+        the box; ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
         cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
         cell = lattice.shape.cell_list
         nodes = sight.robot_nodes([k] + sight.neighbours[k])
         if k not in nodes:
             return None
-        target_xy = mem.position[k, targets]
-        target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, len(obs.robots) + targets)
+        mine = box.span[k]
+        targets, target_xy = box.targets[mine], box.xy[mine]
+        target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + targets)
         on_target = {g for g in target_node if g >= 0}
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
@@ -232,10 +232,9 @@ class CadqnPlanner:
         choice: dict[int, int] = {}
         if targets.size:
             mates = [k] + [r for r in sight.neighbours[k] if not failed[r]]
-            cost = pairwise_hypot(obs.robots[mates], target_xy)
-            forbidden = mem.excluded(k, obs.time)[targets][:, mates].T
-            forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
-            assigned = allocate(cost, mem.need[k, targets], forbidden)
+            forbidden = box.excluded[mine][:, mates].T
+            forbidden[0] = box.barred[mine]
+            assigned = allocate(box.robot_dist[mates, mine], box.need[mine], forbidden)
             choice = {r: target_ids[a] for r, a in zip(mates, assigned.tolist()) if a >= 0}
             mem.note_allocation(k, choice, obs.time)
 
@@ -294,7 +293,7 @@ class CadqnPlanner:
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
-            "neighbours": nb_cells, "targets": [(cell[g], int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
+            "neighbours": nb_cells, "targets": [(cell[g], need) for g, need in zip(target_node, box.need[mine].tolist()) if g >= 0],
         }
 
     def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> list[bool]:
@@ -366,16 +365,54 @@ class _Sight:
         return {r: g for r, g in zip(team, node) if g >= 0}
 
 
-def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:
+@dataclass(frozen=True)
+class _Box:
+    """The live targets each robot remembers inside the swarm box at one decision, and
+    what its allocation reads of them, computed once for all robots: the (robot,
+    target) pairs by robot, robot ``k``'s at ``span[k]`` (a slice), with the targets' ids
+    (``targets``), remembered positions (``xy``), distances to the lattice's nodes
+    (``node_dist``, as :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them) and remembered need (``need``),
+    every robot's distance to each (``robot_dist``, ``(N, K)``), the (target, robot)
+    pairs the holder leaves out of its allocation (``excluded``, ``(K, N)``:
+    :meth:`~cadqn_sb3.runtime.memory.Beliefs.excluded`) and whether it may not take the
+    target itself (``barred``: visited, out of its resource or given up)."""
+
+    span: list[slice]
+    targets: np.ndarray
+    xy: np.ndarray
+    node_dist: np.ndarray
+    need: np.ndarray
+    robot_dist: np.ndarray
+    excluded: np.ndarray
+    barred: np.ndarray
+
+    @classmethod
+    def of(cls, obs: Observation, mem: Beliefs, sight: "_Sight", in_box: np.ndarray, capacity: np.ndarray, kinds: np.ndarray) -> "_Box":
+        """From ``in_box`` ``(N, M)``: whether each robot remembers each target live and
+        inside the box. (Each robot's allocation changes only its own memory, after it
+        has read it, so reading every robot's at once reads what each would.)"""
+        holder, targets = in_box.nonzero()
+        rows = np.searchsorted(holder, np.arange(len(obs.robots) + 1)).tolist()
+        xy = mem.position[holder, targets]
+        barred = mem.visited[holder, targets] | (capacity[holder, kinds[targets]] <= 0) | (mem.gave_up_until[holder, targets] > obs.time)
+        return cls(
+            [slice(a, b) for a, b in pairwise(rows)], targets, xy, pairwise_distances(xy, sight.lattice.positions),
+            mem.need[holder, targets], pairwise_hypot(obs.robots, xy),
+            mem.excluded((holder, targets), obs.time), barred,
+        )
+
+
+def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, node_dist: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:
     """The node each target pulls onto itself (-1: none left; ``held``: the robots'
-    nodes) and the node positions after that deformation (:func:`assign_nodes`,
+    nodes; ``node_dist``: the targets' distances to the nodes) and the node positions
+    after that deformation (:func:`~cadqn_sb3.runtime.context_grid.assign_nodes`,
     :func:`deformed_positions`), as an array and as lists; without targets, the
     lattice's own positions."""
     if not len(ids):
         return [], lattice.positions, lattice.position_list
     taken = np.zeros(len(lattice.positions), dtype=bool)
     taken[list(held)] = True
-    node_of = assign_nodes(lattice, target_xy, ids, taken)
+    node_of = assign_by_distance(node_dist, ids, taken)
     positions = deformed_positions(lattice, target_xy, node_of)
     return node_of.tolist(), positions, positions.tolist()
 

@@ -98,9 +98,11 @@ class Beliefs:
         for v in visits:
             self.visited[v.robot, v.target] = True
 
-    def excluded(self, k: int, time: float) -> np.ndarray:
+    def excluded(self, k: int | tuple[np.ndarray, np.ndarray], time: float) -> np.ndarray:
         """``(M, N)`` bool: the (target, robot) pairs robot ``k`` leaves out of its
-        allocation: visits it saw, and neighbours it presumes will not take a target."""
+        allocation: visits it saw, and neighbours it presumes will not take a target.
+        With ``k`` a pair of index arrays (robots, targets), ``(K, N)``: the robots each
+        robot ``k[0][i]`` leaves out for target ``k[1][i]``."""
         return self.seen_visit[k] | (self.passed_until[k] > time)
 
     def presumed_failed(self, time: float) -> np.ndarray:
