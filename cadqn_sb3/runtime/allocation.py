@@ -28,7 +28,7 @@ def allocate(cost: np.ndarray, need: np.ndarray, forbidden: np.ndarray | None = 
     r, t = cost.shape
     out = np.full(r, -1, dtype=np.int64)
     need = np.minimum(np.asarray(need, dtype=np.int64), r)  # more copies than robots never help
-    slots = np.repeat(np.arange(t), need)
+    slots = np.arange(t).repeat(need)
     if r == 0 or slots.size == 0:
         return out
     c = cost[:, slots]

@@ -392,7 +392,7 @@ class _Box:
         inside the box. (Each robot's allocation changes only its own memory, after it
         has read it, so reading every robot's at once reads what each would.)"""
         holder, targets = in_box.nonzero()
-        rows = np.searchsorted(holder, np.arange(len(obs.robots) + 1)).tolist()
+        rows = holder.searchsorted(np.arange(len(obs.robots) + 1)).tolist()
         xy = mem.position[holder, targets]
         barred = mem.visited[holder, targets] | (capacity[holder, kinds[targets]] <= 0) | (mem.gave_up_until[holder, targets] > obs.time)
         return cls(
@@ -464,7 +464,7 @@ def act_on_states(policies: PolicyPair, robots: list[int], conflict: np.ndarray,
     in one batched call; ``ValueError`` if a policy picks a masked move."""
     actions: dict[int, int] = {}
     for flag, policy, size in ((True, policies.conflict, CONFLICT_STATE_SIZE), (False, policies.conflict_free, FREE_STATE_SIZE)):
-        rows = np.flatnonzero(conflict == flag)
+        rows = (conflict == flag).nonzero()[0]
         if not rows.size:
             continue
         chosen = np.asarray(policy.act(states[rows, :size], masks[rows]), dtype=np.int64)

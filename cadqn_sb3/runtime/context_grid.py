@@ -168,19 +168,19 @@ def assign_nodes(lattice: Lattice, objects: np.ndarray, ids: np.ndarray, taken: 
 def assign_by_distance(dist: np.ndarray, ids: np.ndarray, taken: np.ndarray | None = None) -> np.ndarray:
     """:func:`assign_nodes` from the ``(K, G)`` object-node distances (not modified)."""
     k, g = dist.shape
-    free = g if taken is None else g - int(taken.sum())
+    free = g if taken is None else g - int(np.count_nonzero(taken))
     if k == 0 or free == 0:
         return np.full(k, -1, dtype=np.int64)
     if free < g:
         dist = np.where(taken, np.inf, dist)
-    nearest = np.argmin(dist, axis=1)
+    nearest = dist.argmin(axis=1)
     if k <= free and len(set(nearest.tolist())) == k:
         return nearest
     # the greedy pass over (object, node) pairs by distance, then id, then node: an object
     # loses at most k - 1 nodes to others, so its k nearest nodes are all it can get
     width = min(k, g)
-    near = np.argsort(dist, axis=1, kind="stable")[:, :width]
-    rows = np.repeat(np.arange(k), width)
+    near = dist.argsort(axis=1, kind="stable")[:, :width]
+    rows = np.arange(k).repeat(width)
     cols = near.ravel()
     order = np.lexsort((cols, np.asarray(ids)[rows], dist[rows, cols]))
     node_of = [-1] * k

@@ -39,7 +39,7 @@ class Hale:
         (stay put if none is operational). With ``tether`` (m) it keeps the swarm intact:
         it goes no further than ``tether`` (Chebyshev) from any operational robot, where
         the robots' spread allows it. (Two numbers: plain floats, not numpy.)"""
-        if not operational.any():
+        if not np.count_nonzero(operational):
             self.velocity = np.zeros(2)
             return
         team = robots[operational]

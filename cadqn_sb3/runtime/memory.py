@@ -79,7 +79,7 @@ class Beliefs:
         seen = readings.seen & active[:, None]
         dropped = seen & self.known & (need[None, :] < self.need) & ~self.visited
         for k, j in zip(*np.nonzero(dropped)):
-            watchers = np.flatnonzero(near[k])
+            watchers = near[k].nonzero()[0]
             if watchers.size:
                 d = np.hypot(*(robots[watchers] - readings.position[k, j]).T)
                 self.seen_visit[k, j, watchers[np.argmin(d)]] = True

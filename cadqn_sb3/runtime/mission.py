@@ -190,7 +190,7 @@ class Mission:
             robots.speed = speed
         speed = fence(robots, speed, *self._fence(), cfg.dt)
         self.distance += advance(robots, speed, self._motion)
-        self.robot_steps += int(robots.alive.sum())
+        self.robot_steps += int(np.count_nonzero(robots.alive))
         self.step_index += 1
         self.time = round(self.step_index * cfg.dt, 9)
         self._apply_failures()
@@ -200,7 +200,7 @@ class Mission:
         self._new_visits += self.targets.capture(self.time, robots.position, self.capacity, cfg.capture_radius, robots.alive)
         self._count_collisions()
         self._record()
-        if not self.targets.live.any():
+        if not np.count_nonzero(self.targets.live):
             self.completion = self.time
 
     # -- internals -------------------------------------------------------------------
@@ -247,7 +247,7 @@ class Mission:
         reference = frame + self._start + self._travel * s[:, None]
         feed = frame_velocity + np.where((s < 1.0)[:, None], self._pace, 0.0)
         low, high = reference <= lo, reference >= hi
-        if (low | high).any():  # else all strictly inside: nothing to clip
+        if np.count_nonzero(low | high):  # else all strictly inside: nothing to clip
             # a reference held at the region's edge does not carry the robot on across it
             feed = np.where((low & (feed < 0)) | (high & (feed > 0)), 0.0, feed)
             reference = reference.clip(lo, hi)
@@ -265,7 +265,7 @@ class Mission:
                 self._closest, self.min_separation = closest, float(np.sqrt(closest))
         now = d2 < self.config.safety_distance**2
         onset = now & ~self._close
-        if onset.any():
+        if np.count_nonzero(onset):
             per_robot = onset.sum(axis=1)
             self.collisions += int(per_robot.sum()) // 2  # onset is symmetric
             self.close_onsets += per_robot

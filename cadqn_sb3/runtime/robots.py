@@ -85,7 +85,7 @@ def pi_velocity(state: RobotStates, reference: np.ndarray, feed: np.ndarray, lim
     grown = state.integral + error
     u = feed + (p + limits.ki * grown) / limits.dt
     free = np.hypot(u[:, 0], u[:, 1]) < limits.v_max
-    if free.all():  # every integral grows: the command is u
+    if np.count_nonzero(free) == len(free):  # every integral grows: the command is u
         state.integral = grown
         return u * state.alive[:, None]
     state.integral = np.where(free[:, None], grown, state.integral)
@@ -124,7 +124,7 @@ def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     # the largest share of the step that stays inside (or gets no further out) on each axis
     out_lo = (nxt < lo) & (step < 0)
     out_hi = (nxt > hi) & (step > 0)
-    if not (out_lo | out_hi).any():
+    if not np.count_nonzero(out_lo | out_hi):
         state.speed = speed.copy()  # the whole step (share 1 on every axis)
         return state.speed
     share = np.ones_like(step)

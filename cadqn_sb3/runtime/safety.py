@@ -100,13 +100,14 @@ class SafetyLayer:
         and :meth:`limit`); ``pairs``: :func:`pair_offsets` of these positions, if
         already computed."""
         rel, d2 = pairs if pairs is not None else pair_offsets(positions)
+        n = len(d2)
         near = d2 < self.guard**2
-        np.fill_diagonal(near, False)
+        near.ravel()[:: n + 1] = False  # no robot is its own neighbour (np.fill_diagonal, without its checks)
         i, j = near.nonzero()
         d, offset = np.sqrt(d2[i, j]), rel[i, j]
-        rows = np.flatnonzero(near.any(axis=1))
+        rows = near.any(axis=1).nonzero()[0]
         room = d * (d - self.safety_distance - ROUNDING_MARGIN) / 2
-        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, np.searchsorted(i, rows), np.searchsorted(rows, i))
+        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, i.searchsorted(rows), rows.searchsorted(i))
 
     def deflect(
         self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
@@ -123,28 +124,28 @@ class SafetyLayer:
         i = g.robot
         x, y = np.cos(psi_d), np.sin(psi_d)  # the desired headings first: one whose step keeps the rule is kept
         turning = np.logical_or.reduceat(step[i] * (x[i] * g.dx + y[i] * g.dy) > g.room, g.starts) & (step[g.rows] > 0)
-        if not turning.any():
+        if not np.count_nonzero(turning):
             return psi_d
         rows = g.rows[turning]  # (r,) and their pairs
         mine = turning[g.row]
         i, dx, dy, room = i[mine], g.dx[mine, None], g.dy[mine, None], g.room[mine, None]
-        row = np.searchsorted(rows, i)
+        row = rows.searchsorted(i)
         angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C), the desired heading first
         cos, sin = np.cos(angles), np.sin(angles)
         broken = step[i, None] * (cos[row] * dx + sin[row] * dy) > room  # (p, C)
-        feasible = ~np.logical_or.reduceat(broken, np.searchsorted(i, rows))
+        feasible = ~np.logical_or.reduceat(broken, i.searchsorted(rows))
         if lo is not None and hi is not None:
             lo, hi = (b[rows, :, None] if np.ndim(b) == 2 else np.asarray(b)[None, :, None] for b in (lo, hi))
-            unit = np.stack((cos, sin), axis=1)  # (r, 2, C)
+            unit = np.concatenate((cos[:, None], sin[:, None]), axis=1)  # (r, 2, C)
             ahead = positions[rows, :, None] + reach * unit
             outward = (((ahead < lo) & (unit < 0)) | ((ahead > hi) & (unit > 0))).any(axis=1)
             feasible &= ~outward | _DESIRED
-        first = np.argmax(feasible, axis=1)
+        first = feasible.argmax(axis=1)
         change = feasible.any(axis=1) & (first > 0)
         out = psi_d.copy()
         out[rows[change]] = angles[change, first[change]]
         self._deflected = rows[change]
-        self.deflections += int(change.sum())
+        self.deflections += int(np.count_nonzero(change))
         return out
 
     def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: Guarded | None = None,
@@ -168,7 +169,7 @@ class SafetyLayer:
         slow = cap < speed
         capped = speed.copy()
         capped[slow] = cap[slow]
-        self.slowdowns += int(slow.sum())
+        self.slowdowns += int(np.count_nonzero(slow))
         slow[deflected] = True  # now: the robot-steps changed either way
-        self.interventions += int(slow.sum())
+        self.interventions += int(np.count_nonzero(slow))
         return capped

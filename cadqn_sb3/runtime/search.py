@@ -94,7 +94,7 @@ class Sweep:
         # stretch of the sweep that passes nearby, skipping the rest of a lane
         ahead = (self.progress + self._window) % len(self.path)
         d = np.hypot(*(self.path[ahead] - hale).T)
-        nearest = int(np.argmin(d))
+        nearest = int(d.argmin())
         if d[nearest] <= self.radius and nearest > 0:  # the HALE's projection on the sweep
             self.progress, self.moved_at = int(ahead[nearest]), time
         elif time - self.moved_at >= self.patience:
@@ -170,13 +170,13 @@ class SearchGoals:
         """``(N, 2)`` goals: the nearest to the HALE of each robot's ``pending (N, M)``
         targets (live, remembered at ``positions (N, M, 2)``, outside the box) within
         the pursuit range, else the sweep goal."""
-        goals = np.repeat(self.sweep.goal(hale, time)[None, :], len(pending), axis=0)
+        goals = self.sweep.goal(hale, time)[None, :].repeat(len(pending), axis=0)
         overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
         self.deferred_until[overdue] = time + DEFER_TIME
         distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
         wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
         pursue = wanted.any(axis=1)
-        chosen = np.where(pursue, np.argmin(np.where(wanted, distance, np.inf), axis=1), -1)
+        chosen = np.where(pursue, np.where(wanted, distance, np.inf).argmin(axis=1), -1)
         goals[pursue] = positions[pursue, chosen[pursue]]
         fresh = chosen != self.pursuing
         self.pursue_start[fresh] = time

@@ -123,7 +123,7 @@ class Targets:
             return []
         dist = pairwise_hypot(self.positions[live], robots)
         within = dist <= radius
-        if not within.any():
+        if not np.count_nonzero(within):
             return []
         eligible = within & ~self.visited[live] & (capacity[:, self.kind[live]].T > 0)
         if alive is not None:
