@@ -218,29 +218,32 @@ class CadqnPlanner:
         if k not in nodes:
             return None
         mine = box.span[k]
-        targets, target_xy = box.targets[mine], box.xy[mine]
-        target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + targets)
+        targets = box.targets[mine].tolist()
+        if targets:
+            target_xy, need = box.xy[mine], box.need[mine].tolist()
+            target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine])
+        else:  # the lattice as it is
+            need, target_node, positions, points = [], [], lattice.positions, lattice.position_list
         on_target = {g for g in target_node if g >= 0}
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
         own = cells[k]
         nb_ids = ids[1:]
-        target_ids = targets.tolist()
-        node_of_target = dict(zip(target_ids, target_node))
+        node_of_target = dict(zip(targets, target_node))
 
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
         choice: dict[int, int] = {}
-        if targets.size:
+        if targets:
             mates = [k] + [r for r in sight.neighbours[k] if not failed[r]]
             forbidden = box.excluded[mine][:, mates].T
             forbidden[0] = box.barred[mine]
             assigned = allocate(box.robot_dist[mates, mine], box.need[mine], forbidden)
-            choice = {r: target_ids[a] for r, a in zip(mates, assigned.tolist()) if a >= 0}
+            choice = {r: targets[a] for r, a in zip(mates, assigned.tolist()) if a >= 0}
             mem.note_allocation(k, choice, obs.time)
 
         def target_cell(j: int) -> tuple[int, int]:
             g = node_of_target[j]
-            return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets == j][0]).T)))]
+            return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets.index(j)]).T)))]
 
         goals: dict[int, tuple[int, int]] = {}
 
@@ -259,7 +262,7 @@ class CadqnPlanner:
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
             robots this one senses that lie within ``r``'s local range)."""
-            others = [cell[node_of_target[j]] for j in target_ids if j != choice.get(r) and node_of_target[j] >= 0]
+            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0]
             local = sight.local[r]
             seen = [cells[q] for q in in_order if q != r and local[q] and not failed[q]]
             return identify(cells[r], goal_of(r), others, seen, exists)
@@ -293,7 +296,7 @@ class CadqnPlanner:
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
-            "neighbours": nb_cells, "targets": [(cell[g], need) for g, need in zip(target_node, box.need[mine].tolist()) if g >= 0],
+            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0],
         }
 
     def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> list[bool]:
@@ -305,7 +308,7 @@ class CadqnPlanner:
         if nb_ids:
             rank = self._ranks
             # higher priority: keep clear of every node it can step to
-            reach = [g for r in nb_ids if rank[r] < rank[k] for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0]
+            reach = {g for r in nb_ids if rank[r] < rank[k] for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0}
             nodes_at = sight.lattice.position_list
             avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + [points[g] for g in reach]
             for a, end in ends.items():
@@ -406,10 +409,7 @@ def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, 
     """The node each target pulls onto itself (-1: none left; ``held``: the robots'
     nodes; ``node_dist``: the targets' distances to the nodes) and the node positions
     after that deformation (:func:`~cadqn_sb3.runtime.context_grid.assign_nodes`,
-    :func:`deformed_positions`), as an array and as lists; without targets, the
-    lattice's own positions."""
-    if not len(ids):
-        return [], lattice.positions, lattice.position_list
+    :func:`deformed_positions`), as an array and as lists."""
     taken = np.zeros(len(lattice.positions), dtype=bool)
     taken[list(held)] = True
     node_of = assign_by_distance(node_dist, ids, taken)
