@@ -43,18 +43,16 @@ def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.
     if len(set(goals)) == len(goals):
         return out
     taken = {g for g in goals if goals.count(g) == 1}
-    shared = [r for r, g in enumerate(goals) if goals.count(g) > 1]
-    shared.sort(key=lambda r: (abs(goals[r][0] - int(positions[r][0])) + abs(goals[r][1] - int(positions[r][1])), int(ids[r])))
+    # the robots sharing a goal node, nearest it first (L1, then the lower id)
+    shared = sorted((abs(g[0] - int(p[0])) + abs(g[1] - int(p[1])), int(i), r) for r, (g, p, i) in enumerate(zip(goals, positions, ids)) if goals.count(g) > 1)
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
-    for r in shared:
-        if goals[r] in taken:
-            free = [b for b in board if b not in taken]  # in clockwise order: min keeps the first of equals
+    for *_, r in shared:
+        goal = goals[r]
+        if goal in taken:  # the free node nearest its target, then nearest the robot, then first clockwise
             (tx, ty), (px, py) = targets[r], positions[r]
-            near = [_length(tx - x, ty - y) for x, y in free]
-            steps = [abs(px - x) + abs(py - y) for x, y in free]
-            goals[r] = free[min(range(len(free)), key=lambda i: (near[i], steps[i]))]
-            out[r] = goals[r]
-        taken.add(goals[r])
+            goal = min((_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y)) for c, (x, y) in enumerate(board) if (x, y) not in taken)[3]
+            out[r] = goal
+        taken.add(goal)
     return out
 
 

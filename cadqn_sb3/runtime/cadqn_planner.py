@@ -163,7 +163,7 @@ class CadqnPlanner:
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
         lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
-        failed = mem.presumed_failed(obs.time)
+        failed = mem.presumed_failed(obs.time).tolist()
         near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
         inside = near_hale[..., 0] & near_hale[..., 1]
         live = mem.known & (mem.need > 0)
@@ -174,7 +174,7 @@ class CadqnPlanner:
         box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         plans = {}
         for k in obs.alive.nonzero()[0].tolist():
-            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), box, headings[tuple(goals[k])])
+            plans[k] = self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])])
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
