@@ -310,7 +310,8 @@ class CadqnPlanner:
             # higher priority: keep clear of every node it can step to
             reach = {g for r in nb_ids if rank[r] < rank[k] for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0}
             nodes_at = sight.lattice.position_list
-            avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + [points[g] for g in reach]
+            # the reachable nodes first: they are what most often holds a move back
+            avoid = [points[g] for g in reach] + [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids]
             for a, end in ends.items():
                 allowed[a] = _clear_of(end, avoid, self.clearance**2)
         return allowed
