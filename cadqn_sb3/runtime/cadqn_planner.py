@@ -52,6 +52,8 @@ it takes itself (the swarm searches together).
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
+from itertools import pairwise
 
 import numpy as np
 
@@ -61,15 +63,14 @@ from cadqn_sb3.core import (
     MOVES,
     N_ACTIONS,
     conflict_free_state,
-    conflict_state,
-    distinct_targets,
+    conflict_state_of,
+    distinct_goals,
     move_mask,
 )
 from cadqn_sb3.runtime.allocation import allocate
 from cadqn_sb3.runtime.context_grid import (
     Lattice,
     assign_by_distance,
-    assign_nodes,
     build_lattice,
     deformed_positions,
 )
@@ -92,6 +93,9 @@ MOVE_SHARE = 0.8
 #: Extra room beyond the safety distance a move must keep from other robots, m.
 CLEARANCE_MARGIN = 1.5
 _STAY = 4
+#: The move mask at each node of a 2x2 conflict board (offsets from its origin), made
+#: once (each plan gets a copy).
+_BOARD_MASKS = {(x, y): move_mask((x, y), 2, 2) for x in (0, 1) for y in (0, 1)}
 
 
 class CadqnPlanner:
@@ -152,11 +156,14 @@ class CadqnPlanner:
         doc): own and goal cells, SI verdict, board, state, mask, each action's
         destination; None for a robot left without a node. Also kept in ``last_plans``."""
         cfg, mem = self.cfg, self.beliefs
-        self._tick = int(round(obs.time / cfg.decision_period))
+        tick = int(round(obs.time / cfg.decision_period))
+        # each robot's priority this tick (0 first): ids in order, rotating by one each
+        # tick, so no robot is held back for long (every robot counts the ticks alike)
+        self._ranks = [(r - tick) % cfg.n_robots for r in range(cfg.n_robots)]
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
         lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
-        failed = mem.presumed_failed(obs.time)
+        failed = mem.presumed_failed(obs.time).tolist()
         near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
         inside = near_hale[..., 0] & near_hale[..., 1]
         live = mem.known & (mem.need > 0)
@@ -164,11 +171,10 @@ class CadqnPlanner:
         sight = _Sight.of(obs, lattice, cfg.r_local)
         hale = obs.hale.tolist()
         headings = {goal: search_heading(hale, goal) for goal in map(tuple, goals)}  # most robots share the sweep's
-        holder, in_box = (live & inside).nonzero()  # each robot's remembered live targets in the box, by robot
-        rows = np.searchsorted(holder, np.arange(len(obs.robots) + 1)).tolist()
+        box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         plans = {}
         for k in obs.alive.nonzero()[0].tolist():
-            plans[k] = self._plan(obs, k, sight, failed[k].tolist(), in_box[rows[k]:rows[k + 1]], headings[tuple(goals[k])])
+            plans[k] = self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])])
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -201,40 +207,43 @@ class CadqnPlanner:
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         return Commands(offsets, relative, arrive)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], targets: np.ndarray, heading: tuple[int, int] | None) -> dict | None:
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box", heading: tuple[int, int] | None) -> dict | None:
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
         destination of each action; None if no node is left for it. ``failed``: the
-        neighbours it presumes failed; ``targets``: the live ones it remembers in the box;
-        ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
+        neighbours it presumes failed; ``box``: the live targets each robot remembers in
+        the box; ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
         cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
         cell = lattice.shape.cell_list
         nodes = sight.robot_nodes([k] + sight.neighbours[k])
         if k not in nodes:
             return None
-        target_xy = mem.position[k, targets]
-        target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, len(obs.robots) + targets)
+        mine = box.span[k]
+        targets = box.targets[mine].tolist()
+        if targets:
+            target_xy, need = box.xy[mine], box.need[mine].tolist()
+            target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine])
+        else:  # the lattice as it is
+            need, target_node, positions, points = [], [], lattice.positions, lattice.position_list
         on_target = {g for g in target_node if g >= 0}
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
         own = cells[k]
         nb_ids = ids[1:]
-        target_ids = targets.tolist()
-        node_of_target = dict(zip(target_ids, target_node))
+        node_of_target = dict(zip(targets, target_node))
 
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
         choice: dict[int, int] = {}
-        if targets.size:
-            mates = np.array([k] + [r for r in sight.neighbours[k] if not failed[r]])
-            cost = pairwise_hypot(obs.robots[mates], target_xy)
-            forbidden = mem.excluded(k, obs.time)[targets][:, mates].T
-            forbidden[0] = mem.visited[k, targets] | (self.capacity[k, self.kinds[targets]] <= 0) | (mem.gave_up_until[k, targets] > obs.time)
-            assigned = allocate(cost, mem.need[k, targets], forbidden)
-            choice = {int(r): int(targets[a]) for r, a in zip(mates, assigned) if a >= 0}
+        if targets:
+            mates = [k] + [r for r in sight.neighbours[k] if not failed[r]]
+            forbidden = box.excluded[mine][:, mates].T
+            forbidden[0] = box.barred[mine]
+            assigned = allocate(box.robot_dist[mates, mine], box.need[mine], forbidden)
+            choice = {r: targets[a] for r, a in zip(mates, assigned.tolist()) if a >= 0}
             mem.note_allocation(k, choice, obs.time)
 
         def target_cell(j: int) -> tuple[int, int]:
             g = node_of_target[j]
-            return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets == j][0]).T)))]
+            return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets.index(j)]).T)))]
 
         goals: dict[int, tuple[int, int]] = {}
 
@@ -253,7 +262,7 @@ class CadqnPlanner:
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
             robots this one senses that lie within ``r``'s local range)."""
-            others = [cell[node_of_target[j]] for j in target_ids if j != choice.get(r) and node_of_target[j] >= 0]
+            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0]
             local = sight.local[r]
             seen = [cells[q] for q in in_order if q != r and local[q] and not failed[q]]
             return identify(cells[r], goal_of(r), others, seen, exists)
@@ -266,52 +275,46 @@ class CadqnPlanner:
         if verdict.conflict:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
-            pos = np.array([own] + [cells[r] for r in board])
-            tgt = np.array([goal] + [goal_of(r) for r in board])
-            tgt = distinct_targets(pos, tgt, (ox, oy), np.array([k] + board))
+            state = _board_state((own, *(cells[r] for r in board)), (goal, *map(goal_of, board)), (ox, oy), (k, *board)).copy()
             # the mates left to the policy ("mutual": only those it pictures on this board)
             mutual = [r for r in board if cfg.right_of_way != "mutual" or ((v := verdict_of(r)).conflict and v.origin == verdict.origin)]
-            state = conflict_state(0, pos, tgt, (ox, oy))
-            mask = move_mask((own[0] - ox, own[1] - oy), 2, 2)
+            mask = _BOARD_MASKS[own[0] - ox, own[1] - oy].copy()
         else:
             state = conflict_free_state(own, goal)
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
         steps = lattice.shape.step_list[nodes[k]]
         destinations = [(positions[nodes[k]], False)] * N_ACTIONS
-        moves = [a for a, free in enumerate(mask.tolist()) if free]
+        available = mask.tolist()
+        moves = [a for a, free in enumerate(available) if free]
         for a in moves:
             g = steps[a]
             if g >= 0:
                 destinations[a] = (positions[g], g in on_target)
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
         ends = {a: points[steps[a] if steps[a] >= 0 else nodes[k]] for a in moves if a != _STAY}
-        allowed = mask & self._right_of_way(k, yield_to, nodes, sight, points, ends)
+        allowed = np.array([free and clear for free, clear in zip(available, self._right_of_way(k, yield_to, nodes, sight, points, ends))])
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
-            "neighbours": nb_cells, "targets": [(cell[g], int(mem.need[k, j])) for j, g in node_of_target.items() if g >= 0],
+            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0],
         }
 
-    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> np.ndarray:
-        """``(5,)`` bool: the moves the right-of-way rule allows (see the module doc).
+    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> list[bool]:
+        """Per action (5): whether the right-of-way rule allows the move (see the module doc).
         Only the moves in ``ends`` (the mask's, less STAY, with the point each ends at)
         are checked: the others are masked anyway, and STAY is always allowed.
         ``points``: the node positions of this robot's (deformed) grid."""
         allowed = [True] * N_ACTIONS
         if nb_ids:
-            rank = self._rank(k)
+            rank = self._ranks
             # higher priority: keep clear of every node it can step to
-            reach = [g for r in nb_ids if self._rank(r) < rank for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0]
+            reach = {g for r in nb_ids if rank[r] < rank[k] for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0}
             nodes_at = sight.lattice.position_list
-            avoid = [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids] + [points[g] for g in reach]
+            # the reachable nodes first: they are what most often holds a move back
+            avoid = [points[g] for g in reach] + [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids]
             for a, end in ends.items():
                 allowed[a] = _clear_of(end, avoid, self.clearance**2)
-        return np.array(allowed)
-
-    def _rank(self, r: int) -> int:
-        """Robot ``r``'s priority this tick (0 first): ids in order, rotating by one each
-        tick, so no robot is held back for long (every robot counts the ticks alike)."""
-        return (r - self._tick) % self.cfg.n_robots
+        return allowed
 
     def _measure_agreement(self, plans: dict) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
@@ -366,18 +369,64 @@ class _Sight:
         return {r: g for r, g in zip(team, node) if g >= 0}
 
 
-def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:
+@dataclass(frozen=True)
+class _Box:
+    """The live targets each robot remembers inside the swarm box at one decision, and
+    what its allocation reads of them, computed once for all robots: the (robot,
+    target) pairs by robot, robot ``k``'s at ``span[k]`` (a slice), with the targets' ids
+    (``targets``), remembered positions (``xy``), distances to the lattice's nodes
+    (``node_dist``, as :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them) and remembered need (``need``),
+    every robot's distance to each (``robot_dist``, ``(N, K)``), the (target, robot)
+    pairs the holder leaves out of its allocation (``excluded``, ``(K, N)``:
+    :meth:`~cadqn_sb3.runtime.memory.Beliefs.excluded`) and whether it may not take the
+    target itself (``barred``: visited, out of its resource or given up)."""
+
+    span: list[slice]
+    targets: np.ndarray
+    xy: np.ndarray
+    node_dist: np.ndarray
+    need: np.ndarray
+    robot_dist: np.ndarray
+    excluded: np.ndarray
+    barred: np.ndarray
+
+    @classmethod
+    def of(cls, obs: Observation, mem: Beliefs, sight: "_Sight", in_box: np.ndarray, capacity: np.ndarray, kinds: np.ndarray) -> "_Box":
+        """From ``in_box`` ``(N, M)``: whether each robot remembers each target live and
+        inside the box. (Each robot's allocation changes only its own memory, after it
+        has read it, so reading every robot's at once reads what each would.)"""
+        holder, targets = in_box.nonzero()
+        rows = holder.searchsorted(np.arange(len(obs.robots) + 1)).tolist()
+        xy = mem.position[holder, targets]
+        barred = mem.visited[holder, targets] | (capacity[holder, kinds[targets]] <= 0) | (mem.gave_up_until[holder, targets] > obs.time)
+        return cls(
+            [slice(a, b) for a, b in pairwise(rows)], targets, xy, pairwise_distances(xy, sight.lattice.positions),
+            mem.need[holder, targets], pairwise_hypot(obs.robots, xy),
+            mem.excluded((holder, targets), obs.time), barred,
+        )
+
+
+def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, node_dist: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:
     """The node each target pulls onto itself (-1: none left; ``held``: the robots'
-    nodes) and the node positions after that deformation (:func:`assign_nodes`,
-    :func:`deformed_positions`), as an array and as lists; without targets, the
-    lattice's own positions."""
-    if not len(ids):
-        return [], lattice.positions, lattice.position_list
+    nodes; ``node_dist``: the targets' distances to the nodes) and the node positions
+    after that deformation (:func:`~cadqn_sb3.runtime.context_grid.assign_nodes`,
+    :func:`deformed_positions`), as an array and as lists."""
     taken = np.zeros(len(lattice.positions), dtype=bool)
     taken[list(held)] = True
-    node_of = assign_nodes(lattice, target_xy, ids, taken)
+    node_of = assign_by_distance(node_dist, ids, taken)
     positions = deformed_positions(lattice, target_xy, node_of)
     return node_of.tolist(), positions, positions.tolist()
+
+
+@lru_cache(maxsize=4096)
+def _board_state(cells: tuple, goals: tuple, origin: tuple[int, int], ids: tuple) -> np.ndarray:
+    """The conflict state of the first of the robots ``ids`` at ``cells`` on the board at
+    ``origin``, heading for ``goals`` made distinct (:func:`~cadqn_sb3.core.distinct_goals`),
+    remembered: boards recur from decision to decision (read-only; a plan takes a copy)."""
+    distinct = distinct_goals(cells, goals, origin, ids)
+    state = conflict_state_of(0, cells, [_signs(t, p) for p, t in zip(cells, distinct)], origin)
+    state.flags.writeable = False
+    return state
 
 
 def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -> bool:
@@ -416,7 +465,7 @@ def act_on_states(policies: PolicyPair, robots: list[int], conflict: np.ndarray,
     in one batched call; ``ValueError`` if a policy picks a masked move."""
     actions: dict[int, int] = {}
     for flag, policy, size in ((True, policies.conflict, CONFLICT_STATE_SIZE), (False, policies.conflict_free, FREE_STATE_SIZE)):
-        rows = np.flatnonzero(conflict == flag)
+        rows = (conflict == flag).nonzero()[0]
         if not rows.size:
             continue
         chosen = np.asarray(policy.act(states[rows, :size], masks[rows]), dtype=np.int64)

@@ -79,7 +79,7 @@ class Beliefs:
         seen = readings.seen & active[:, None]
         dropped = seen & self.known & (need[None, :] < self.need) & ~self.visited
         for k, j in zip(*np.nonzero(dropped)):
-            watchers = np.flatnonzero(near[k])
+            watchers = near[k].nonzero()[0]
             if watchers.size:
                 d = np.hypot(*(robots[watchers] - readings.position[k, j]).T)
                 self.seen_visit[k, j, watchers[np.argmin(d)]] = True
@@ -98,9 +98,11 @@ class Beliefs:
         for v in visits:
             self.visited[v.robot, v.target] = True
 
-    def excluded(self, k: int, time: float) -> np.ndarray:
+    def excluded(self, k: int | tuple[np.ndarray, np.ndarray], time: float) -> np.ndarray:
         """``(M, N)`` bool: the (target, robot) pairs robot ``k`` leaves out of its
-        allocation: visits it saw, and neighbours it presumes will not take a target."""
+        allocation: visits it saw, and neighbours it presumes will not take a target.
+        With ``k`` a pair of index arrays (robots, targets), ``(K, N)``: the robots each
+        robot ``k[0][i]`` leaves out for target ``k[1][i]``."""
         return self.seen_visit[k] | (self.passed_until[k] > time)
 
     def presumed_failed(self, time: float) -> np.ndarray:

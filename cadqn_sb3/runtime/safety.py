@@ -23,6 +23,7 @@ intervention.
 """
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,6 +35,8 @@ ROUNDING_MARGIN = 1e-6
 _OFFSETS = np.array([0.0] + [s * k * 2 * np.pi / N_DIRECTIONS for k in range(1, N_DIRECTIONS // 2 + 1) for s in (-1, 1)])[
     :N_DIRECTIONS
 ]
+#: The first candidate, the desired heading (kept even where it leaves the allowed region).
+_DESIRED = np.arange(N_DIRECTIONS) == 0
 
 
 def pair_offsets(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -47,16 +50,29 @@ def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
     return safety_distance + 2.0 * v_max * dt
 
 
-@dataclass(frozen=True)
-class Guarded:
-    """The pairs of one control step the rule can bind: ``rel[i, j] = p_j - p_i``
-    ``(N, N, 2)``, ``near`` ``(N, N)`` (inside the guard distance, not the diagonal) and
-    ``room`` ``(N, N)``: ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . rel`` robot
-    ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``)."""
+class Guarded(NamedTuple):
+    """The pairs of one control step the rule can bind: the ordered pairs ``(i, j)`` of
+    distinct robots inside the guard distance, by ``i`` then ``j`` -- each pair's ``robot``
+    ``i``, its offset ``p_j - p_i`` as ``dx``, ``dy`` and its ``room``
+    ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . (p_j - p_i)``
+    robot ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``), all
+    ``(P,)``; the robots that have pairs, ``rows`` ``(R,)`` in order, with the index of each
+    one's first pair, ``starts`` (its pairs run to the next one's), and each pair's
+    robot's place in ``rows``, ``row`` ``(P,)``. The rule only ever looks at these pairs (a
+    step without any is done at once)."""
 
-    rel: np.ndarray
-    near: np.ndarray
+    robot: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
     room: np.ndarray
+    rows: np.ndarray
+    starts: np.ndarray
+    row: np.ndarray
+
+
+#: No robots (the deflections of a step without any).
+_NO_ROBOTS = np.zeros(0, dtype=np.int64)
+_NO_ROBOTS.flags.writeable = False
 
 
 @dataclass
@@ -72,7 +88,7 @@ class SafetyLayer:
     deflections: int = 0
     slowdowns: int = 0
     interventions: int = 0
-    _deflected: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    _deflected: np.ndarray = field(default_factory=lambda: _NO_ROBOTS, repr=False)
 
     @property
     def guard(self) -> float:
@@ -84,10 +100,14 @@ class SafetyLayer:
         and :meth:`limit`); ``pairs``: :func:`pair_offsets` of these positions, if
         already computed."""
         rel, d2 = pairs if pairs is not None else pair_offsets(positions)
+        n = len(d2)
         near = d2 < self.guard**2
-        np.fill_diagonal(near, False)
-        d = np.sqrt(d2)
-        return Guarded(rel, near, np.where(near, d * (d - self.safety_distance - ROUNDING_MARGIN) / 2, np.inf))
+        near.ravel()[:: n + 1] = False  # no robot is its own neighbour (np.fill_diagonal, without its checks)
+        i, j = near.nonzero()
+        d, offset = np.sqrt(d2[i, j]), rel[i, j]
+        rows = near.any(axis=1).nonzero()[0]
+        room = d * (d - self.safety_distance - ROUNDING_MARGIN) / 2
+        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, i.searchsorted(rows), rows.searchsorted(i))
 
     def deflect(
         self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
@@ -98,28 +118,34 @@ class SafetyLayer:
         module doc); with ``lo``/``hi`` (``(2,)``, or ``(N, 2)`` one per robot) a
         candidate may not take a robot out of that box within ``reach`` m."""
         g = guarded if guarded is not None else self.guarded(positions)
-        rows = np.flatnonzero(g.near.any(axis=1) & (step > 0))
-        if rows.size:  # a desired heading whose step keeps the rule is kept
-            rows = rows[_breaks(np.cos(psi_d[rows, None]), np.sin(psi_d[rows, None]), step[rows, None], g, rows).any(axis=1)]
-        self._deflected = rows[:0]
-        if rows.size == 0:
+        self._deflected = _NO_ROBOTS
+        if g.rows.size == 0:
             return psi_d
-        angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C)
+        i = g.robot
+        x, y = np.cos(psi_d), np.sin(psi_d)  # the desired headings first: one whose step keeps the rule is kept
+        turning = np.logical_or.reduceat(step[i] * (x[i] * g.dx + y[i] * g.dy) > g.room, g.starts) & (step[g.rows] > 0)
+        if not np.count_nonzero(turning):
+            return psi_d
+        rows = g.rows[turning]  # (r,) and their pairs
+        mine = turning[g.row]
+        i, dx, dy, room = i[mine], g.dx[mine, None], g.dy[mine, None], g.room[mine, None]
+        row = rows.searchsorted(i)
+        angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C), the desired heading first
         cos, sin = np.cos(angles), np.sin(angles)
-        feasible = ~_breaks(cos[:, :, None], sin[:, :, None], step[rows, None, None], g, rows, candidates=True).any(axis=2)
+        broken = step[i, None] * (cos[row] * dx + sin[row] * dy) > room  # (p, C)
+        feasible = ~np.logical_or.reduceat(broken, i.searchsorted(rows))
         if lo is not None and hi is not None:
-            lo, hi = (np.broadcast_to(b, positions.shape)[rows] for b in (lo, hi))
-            outward = np.zeros(angles.shape, dtype=bool)
-            for axis, unit in enumerate((cos, sin)):
-                ahead = positions[rows, axis, None] + reach * unit
-                outward |= ((ahead < lo[:, axis, None]) & (unit < 0)) | ((ahead > hi[:, axis, None]) & (unit > 0))
-            feasible &= ~outward | (np.arange(len(_OFFSETS)) == 0)[None, :]
-        first = np.argmax(feasible, axis=1)
+            lo, hi = (b[rows, :, None] if np.ndim(b) == 2 else np.asarray(b)[None, :, None] for b in (lo, hi))
+            unit = np.concatenate((cos[:, None], sin[:, None]), axis=1)  # (r, 2, C)
+            ahead = positions[rows, :, None] + reach * unit
+            outward = (((ahead < lo) & (unit < 0)) | ((ahead > hi) & (unit > 0))).any(axis=1)
+            feasible &= ~outward | _DESIRED
+        first = feasible.argmax(axis=1)
         change = feasible.any(axis=1) & (first > 0)
         out = psi_d.copy()
         out[rows[change]] = angles[change, first[change]]
         self._deflected = rows[change]
-        self.deflections += int(change.sum())
+        self.deflections += int(np.count_nonzero(change))
         return out
 
     def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: Guarded | None = None,
@@ -128,28 +154,22 @@ class SafetyLayer:
         :meth:`guarded` of these positions, ``direction``: the unit vectors of
         ``heading``, if already computed)."""
         g = guarded if guarded is not None else self.guarded(positions)
-        deflected, self._deflected = self._deflected, self._deflected[:0]
-        rows = np.flatnonzero(g.near.any(axis=1) & (speed > 0))
-        if rows.size == 0:
+        deflected, self._deflected = self._deflected, _NO_ROBOTS
+        if g.rows.size == 0:
             self.interventions += deflected.size
             return speed
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
-        toward = h[rows, None, 0] * g.rel[rows, :, 0] + h[rows, None, 1] * g.rel[rows, :, 1]  # (r, N)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cap = np.where(g.near[rows] & (toward > 0), np.maximum(g.room[rows], 0.0) / (toward * self.dt), np.inf).min(axis=1)
+        unit = h[g.robot]
+        toward = unit[:, 0] * g.dx + unit[:, 1] * g.dy
+        # the speed each pair allows (none where the heading does not close on the
+        # neighbour; every cap is >= 0, so a robot standing still is never capped)
+        allows = np.divide(np.maximum(g.room, 0.0), toward * self.dt, out=np.full(len(toward), np.inf), where=toward > 0)
+        cap = np.full(len(speed), np.inf)
+        cap[g.rows] = np.minimum.reduceat(allows, g.starts)
+        slow = cap < speed
         capped = speed.copy()
-        slow = cap < speed[rows]
-        capped[rows[slow]] = cap[slow]
-        self.slowdowns += int(slow.sum())
-        self.interventions += np.union1d(deflected, rows[slow]).size
+        capped[slow] = cap[slow]
+        self.slowdowns += int(np.count_nonzero(slow))
+        slow[deflected] = True  # now: the robot-steps changed either way
+        self.interventions += int(np.count_nonzero(slow))
         return capped
-
-
-def _breaks(x: np.ndarray, y: np.ndarray, step: np.ndarray, g: Guarded, rows: np.ndarray, candidates: bool = False) -> np.ndarray:
-    """Whether steps of length ``step`` along the directions ``(x, y)`` of robots ``rows``
-    close on a guarded neighbour by more than the rule allows: ``(r, N)``, or
-    ``(r, C, N)`` for candidate directions (``candidates``)."""
-    rel, near, room = (a[rows] for a in (g.rel, g.near, g.room))
-    if candidates:
-        rel, near, room = rel[:, None], near[:, None], room[:, None]
-    return near & (step * (x * rel[..., 0] + y * rel[..., 1]) > room)
