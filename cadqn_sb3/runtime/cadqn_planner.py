@@ -60,7 +60,6 @@ import numpy as np
 from cadqn_sb3.core import (
     CONFLICT_STATE_SIZE,
     FREE_STATE_SIZE,
-    MOVES,
     N_ACTIONS,
     conflict_free_state,
     conflict_state_of,
