@@ -375,11 +375,12 @@ class _Box:
     what its allocation reads of them, computed once for all robots: the (robot,
     target) pairs by robot, robot ``k``'s at ``span[k]`` (a slice), with the targets' ids
     (``targets``), remembered positions (``xy``), distances to the lattice's nodes
-    (``node_dist``, as :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them) and remembered need (``need``),
-    every robot's distance to each (``robot_dist``, ``(N, K)``), the (target, robot)
-    pairs the holder leaves out of its allocation (``excluded``, ``(K, N)``:
-    :meth:`~cadqn_sb3.runtime.memory.Beliefs.excluded`) and whether it may not take the
-    target itself (``barred``: visited, out of its resource or given up)."""
+    (``node_dist``, as :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them)
+    and remembered need (``need``); every robot's distance to each (``robot_dist``,
+    ``(N, K)``), the (target, robot) pairs the holder leaves out of its allocation
+    (``excluded``, ``(K, N)``: :meth:`~cadqn_sb3.runtime.memory.Beliefs.excluded`) and
+    whether it may not take the target itself (``barred``: visited, out of its resource
+    or given up)."""
 
     span: list[slice]
     targets: np.ndarray
@@ -422,11 +423,9 @@ def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, 
 def _board_state(cells: tuple, goals: tuple, origin: tuple[int, int], ids: tuple) -> np.ndarray:
     """The conflict state of the first of the robots ``ids`` at ``cells`` on the board at
     ``origin``, heading for ``goals`` made distinct (:func:`~cadqn_sb3.core.distinct_goals`),
-    remembered: boards recur from decision to decision (read-only; a plan takes a copy)."""
+    remembered: boards recur from decision to decision (shared: a plan takes a copy)."""
     distinct = distinct_goals(cells, goals, origin, ids)
-    state = conflict_state_of(0, cells, [_signs(t, p) for p, t in zip(cells, distinct)], origin)
-    state.flags.writeable = False
-    return state
+    return conflict_state_of(0, cells, [_signs(t, p) for p, t in zip(cells, distinct)], origin)
 
 
 def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -> bool:
