@@ -71,6 +71,7 @@ def test_gif_animation(tmp_path):
         (["--robots", "many"], "invalid int value"),
         (["--conflict-policy", "no/such/file.json"], "--conflict-policy: expected paper, extended or an existing policy path"),
         (["--safety", "maybe"], "--safety: expected on or off, got 'maybe'"),
+        (["--handover", "yes"], "--handover: expected on or off, got 'yes'"),
         (["--comm-range", "-3"], "--comm-range must be a finite number > 0"),
         (["--comm-range", "inf"], "--comm-range must be a finite number > 0"),
         (["--comm-loss", "1"], "--comm-loss must be a finite number >= 0 and < 1"),
@@ -122,6 +123,15 @@ def test_safety_off_with_a_trace_anyone_can_recheck(tmp_path):
     check = containment(trace, 2.0)
     assert check["close_pairs"] == summary["collisions"] and summary["safety_interventions"] == 0
     assert check["box_violations"] == summary["box_violations"]
+    assert summary["handover"] is True and "handover holds:" in out.stdout
+    assert summary["handover_holds"] == round(summary["handover_hold_share"] * n_steps * 3)
+
+
+def test_handover_off_is_reported_and_counts_no_holds(tmp_path):
+    out = cadqn(*QUICK, "--time-limit", "10", "--handover", "off", "--json", str(tmp_path / "m.json"))
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "m.json").read_text())
+    assert summary["handover"] is False and summary["handover_holds"] == 0 and "handover holds" not in out.stdout
 
 
 def main_exit_code(*args: str) -> int:

@@ -155,6 +155,8 @@ def test_policies_for_the_wrong_game_are_refused():
         ({"grid_size": 1}, "grid_size must be an integer >= 2"),
         ({"n_robots": 2, "mrt_need": 3}, "mrt_need must be <= n_robots (2)"),
         ({"n_robots": 2.5}, "n_robots must be an integer"),
+        ({"handover": "on"}, "handover must be True or False, got 'on'"),
+        ({"safety": 1}, "safety must be True or False, got 1"),
     ],
 )
 def test_bad_options_are_refused_naming_the_option(changes, message):

@@ -36,20 +36,22 @@ CASES: dict[str, tuple[dict, int]] = {
     "6-right-of-way-mutual": (dict(n_robots=6, right_of_way="mutual", time_limit=100.0), 6),
     "6-coalition": (dict(n_robots=6, planner="coalition", time_limit=100.0), 7),
     "6-spread": (dict(n_robots=6, search="spread", safety=False, time_limit=60.0), 8),
+    "6-handover-off": (dict(n_robots=6, handover=False, safety=False, time_limit=60.0), 9),
 }
 
 #: The platform the digests were set on (:func:`platform_fingerprint`).
 PLATFORM = "e7c35e4313eda9af"
 #: The digests the code gave when the lock was set (greedy double policies).
 DIGESTS = {
-    "3-safety-off": "7578dc78169195623c89e59f82701a3f211c90d5ad2193175ea84f338a742d86",
-    "6-safety-on": "7f91a054a44b112fe674d620439e3ee973df38862459cb95a32d45c92df41dc9",
-    "15-safety-off": "494796246246c52940ccd5b11108495a16eb33c06bdb912762f9fb5155ddfd86",
-    "10-faults": "f10c60e70849329cb313963e7a27f956454b7cfcc063e3c41dad23a7519dfb0e",
-    "6-right-of-way-all": "e46ecdf0bbb6bdb22f1a84e0c57c3e0c0d091e971dd96c9f6f255e160ada1ddc",
-    "6-right-of-way-mutual": "a221123257e7ef396ff4d7c90a3d235ccf862db8f9e0f37f7b09201c474b5164",
-    "6-coalition": "4a19bcbc4659d7d371327e799764c7f76604633517c46857da276916eb48ce7c",
-    "6-spread": "11ef8fd0ced416046d5c2ed21317fa351a7fc6e1024e2bf3b55a54228029ac1c",
+    "3-safety-off": "d6c66ccd3bc977dbab37e4cc72744db1a887c899d3b533b0f7f04ea3257c1b08",
+    "6-safety-on": "abbdc3f68de34260bf87448e3e0ec122db0f835e215882419ef64f99f59deb83",
+    "15-safety-off": "d5700aac9c7cddf3f07328445b6f84ded729b00ad0f1843034a7f913b5e7b698",
+    "10-faults": "490b25b7af80744dc17e345b38668969be29df43f033df838f1be7503ee2385b",
+    "6-right-of-way-all": "40e38767af28dd137253280e674ae59949ebd3abaa3d3e1a0dd728440d8fcac6",
+    "6-right-of-way-mutual": "644997cf87a3ea3f034679afdc498ebcc96d5a77bc39475f2ade245b4e4787bf",
+    "6-coalition": "b6d97b2b9cc1337bec88b031d7e4c098504ba020a03a0dfe772aa539acede05e",
+    "6-spread": "2b894389b6853224ba4012614f8d8f1640575087ce82f17276a440c1066dac0c",
+    "6-handover-off": "80c06b1fa5e67694a31e3a5cbddfa896ef534f7dbc7c2177e8e2ce29d8a5258c",
 }
 
 

@@ -204,7 +204,10 @@ class CadqnPlanner:
             offsets[k] = point if on_target else point - obs.hale
             relative[k] = not on_target
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
-        return Commands(offsets, relative, arrive)
+        # a move onto a grid node waits for the node to be vacated (target points do not:
+        # a robot that has visited a target may stay on it, and would hold the next visitor)
+        wait = relative & np.isin(np.arange(n), list(actions)) if self.cfg.handover else None
+        return Commands(offsets, relative, arrive, wait)
 
     def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box", heading: tuple[int, int] | None) -> dict | None:
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the

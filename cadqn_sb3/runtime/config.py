@@ -68,6 +68,10 @@ class MissionConfig:
         paper's mechanism; the default); ``mutual``: also board mates it does not picture
         on the same board (their SI verdict as it reconstructs it); or ``all`` sensed
         neighbours (fewest close approaches, but slower, and crowded swarms may stall).
+    :param handover: a CA-DQN move onto a grid node starts only once the node is vacated
+        (:mod:`~cadqn_sb3.runtime.handover`; part of how the grid plan is executed, not a
+        safety net: it never changes a decision). Off, every move starts on the decision
+        clock, as the conflict game assumes.
     :param safety: run the geometric safety layer (a deployment last resort; the paper
         has none). Off, the collisions counted are the decision layer's own.
     :param comm_range: broadcast range of a communicating planner, m (None: unlimited).
@@ -108,6 +112,7 @@ class MissionConfig:
     fail: tuple[tuple[int, float], ...] = ()
     planner: str = "cadqn"
     right_of_way: str = "off-board"
+    handover: bool = True
     safety: bool = True
     comm_range: float | None = None
     comm_loss: float = 0.0
@@ -129,8 +134,9 @@ class MissionConfig:
         _check_real(self, "comm_loss", low=0.0, high=1.0, open_high=True)
         if self.right_of_way not in RIGHT_OF_WAY:
             raise ValueError(f"right_of_way must be one of {RIGHT_OF_WAY}, got {self.right_of_way!r}")
-        if not isinstance(self.safety, (bool, np.bool_)):
-            raise ValueError(f"safety must be True or False, got {self.safety!r}")
+        for name in ("handover", "safety"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         for name in ("grid_spacing", "sweep_spacing", "comm_range"):
             if getattr(self, name) is not None:
                 _check_real(self, name, low=0.0, open_low=True)

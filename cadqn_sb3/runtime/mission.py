@@ -26,6 +26,7 @@ import numpy as np
 
 from cadqn_sb3.runtime.config import MissionConfig
 from cadqn_sb3.runtime.hale import Hale
+from cadqn_sb3.runtime.handover import CATCH_UP, Handover
 from cadqn_sb3.runtime.memory import FAIL_DETECT_TIME
 from cadqn_sb3.runtime.planner import Commands, Observation, Planner, PlannerSetup
 from cadqn_sb3.runtime.result import MissionResult
@@ -109,6 +110,7 @@ class Mission:
         self.close_onsets = np.zeros(n, dtype=np.int64)  # per robot: approaches closer than the safety distance
         self._pairs = pair_offsets(self.robots.position)
         self._new_visits: list = []
+        self.handover = Handover(n, cfg.dt)
         self._goal = self.robots.position.copy()
         self._start = self.robots.position.copy()
         self._relative = np.zeros(n, dtype=bool)
@@ -170,6 +172,10 @@ class Mission:
         self._span = self._t1 - self._t0
         self._travel = self._goal - self._start
         self._pace = self._travel / self._span[:, None]
+        flagged = np.zeros(n, dtype=bool) if commands.wait_clear is None else np.asarray(commands.wait_clear, dtype=bool)
+        if flagged.shape != (n,):
+            raise ValueError(f"commands.wait_clear must be (N,) bool for N = {n} robots")
+        self.handover.start(flagged & (np.abs(self._travel).max(axis=1) > 1e-9))
         self.robots.integral[:] = 0.0
 
     def advance(self) -> None:
@@ -177,6 +183,8 @@ class Mission:
         self._check_running()
         cfg, robots = self.config, self.robots
         lo, hi = self._region()
+        if self.handover.waiting.any():
+            self._hold_handovers()
         velocity = self._velocity_commands(lo, hi)
         psi_d, command = command_heading(robots, velocity)
         guarded = self.safety.guarded(robots.position, self._pairs) if self.safety is not None else None
@@ -216,6 +224,18 @@ class Mission:
             self.robots.alive[self.fail_at.pop(0)[1]] = False
             self._alive_pairs = None
 
+    def _hold_handovers(self) -> None:
+        """Hold the moves still waiting for their goal node to be vacated
+        (:mod:`~cadqn_sb3.runtime.handover`): each starts later, from where its robot
+        holds its place, and keeps at least ``CATCH_UP`` of its duration."""
+        goals = self._goal + np.where(self._relative[:, None], self.hale.position, 0.0)
+        held = self.handover.held(goals, self.robots.position)
+        if held.size:
+            self._t0[held] = self.time
+            self._t1[held] = np.maximum(self._t1[held], self.time + CATCH_UP * self._span[held])
+            self._span[held] = self._t1[held] - self._t0[held]
+            self._pace[held] = self._travel[held] / self._span[held, None]
+
     def _region(self) -> tuple[np.ndarray, np.ndarray]:
         """``(2,)`` lower and upper corners every robot's reference must stay within."""
         return self._corners(AREA_MARGIN, self.config.swarm_radius - BOX_MARGIN)
@@ -245,7 +265,8 @@ class Mission:
         frame_velocity = np.where(relative, self.hale.velocity, 0.0)
         s = ((self.time - self._t0) / self._span).clip(0.0, 1.0)  # ndarray.clip: np.clip without its dispatch
         reference = frame + self._start + self._travel * s[:, None]
-        feed = frame_velocity + np.where((s < 1.0)[:, None], self._pace, 0.0)
+        going = (s < 1.0) & ~self.handover.waiting
+        feed = frame_velocity + np.where(going[:, None], self._pace, 0.0)
         low, high = reference <= lo, reference >= hi
         if np.count_nonzero(low | high):  # else all strictly inside: nothing to clip
             # a reference held at the region's edge does not carry the robot on across it
@@ -309,6 +330,7 @@ class Mission:
             deflections=self.safety.deflections if self.safety else 0,
             slowdowns=self.safety.slowdowns if self.safety else 0,
             interventions=self.safety.interventions if self.safety else 0,
+            handover_holds=self.handover.holds,
             robot_steps=self.robot_steps,
             distance=self.distance.copy(),
             decisions=self.planner.decisions,

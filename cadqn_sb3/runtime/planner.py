@@ -83,11 +83,15 @@ class Commands:
     :param arrive: ``(N,)`` when to be there, s (the controller moves the robot's
         reference point from where it is now to the goal at a constant rate until then,
         and holds it there after).
+    :param wait_clear: ``(N,)`` bool or None: a robot flagged starts its move only once
+        no other robot stands within ``vacate_radius`` of its goal (it holds its place
+        until then, and keeps the move's duration).
     """
 
     goal: np.ndarray
     relative: np.ndarray
     arrive: np.ndarray
+    wait_clear: np.ndarray | None = None
 
 
 @runtime_checkable

@@ -46,11 +46,17 @@ class MissionResult:
     diagnostics: dict
     trace: Trace
     failed: list[int] = field(default_factory=list)
+    handover_holds: int = 0
 
     @property
     def intervention_share(self) -> float:
         """Share of operational robot-steps the safety layer changed."""
         return self.interventions / self.robot_steps if self.robot_steps else 0.0
+
+    @property
+    def handover_share(self) -> float:
+        """Share of operational robot-steps in which a move waited for its node."""
+        return self.handover_holds / self.robot_steps if self.robot_steps else 0.0
 
     def summary(self) -> dict:
         """JSON-ready summary (no trace)."""
@@ -71,6 +77,9 @@ class MissionResult:
             "safety_deflections": self.deflections,
             "safety_slowdowns": self.slowdowns,
             "safety_intervention_share": round(self.intervention_share, 6),
+            "handover": bool(self.config.handover),
+            "handover_holds": self.handover_holds,
+            "handover_hold_share": round(self.handover_share, 6),
             **{k: _jsonable(v) for k, v in self.containment.items()},
             "diagnostics": self.diagnostics,
             "distance_m": [round(float(d), 6) for d in self.distance],
