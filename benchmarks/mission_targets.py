@@ -1,7 +1,8 @@
 """The SPEC section 9 mission targets, measured: the comparison setting (90 x 90 m, 15
 targets, r_g 20 m, 30 x 30 m box, 300 s), ``--seeds`` missions per swarm size, for CA-DQN
-with the safety layer off and on, and the coalition baseline (same search pace, start,
-time limit). Prints one row per (planner, safety, size) and writes them as JSON.
+with the safety layer off and on, with the node handover off beside on (layer off), and
+the coalition baseline (same search pace, start, time limit). Prints one row per
+(planner, handover, safety, size) and writes them as JSON.
 
     .venv/bin/python benchmarks/mission_targets.py --seeds 50 --json out/mission_targets.json
     .venv/bin/python benchmarks/mission_targets.py --seeds 50 --faults   # 3 m noise, 30 % missed, robot 0 fails at 30 s
@@ -23,41 +24,50 @@ from cadqn_sb3.runtime.policies import load_policy_pair
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 #: SPEC section 9's fault setting.
 FAULTS = {"noise": 3.0, "miss_prob": 0.3, "fail": ((0, 30.0),)}
-#: (planner, right of way, safety layer) rows.
+#: (planner, right of way, node handover, safety layer) rows.
 ROWS = (
-    ("cadqn", "off-board", False), ("cadqn", "mutual", False), ("cadqn", "all", False),
-    ("cadqn", "off-board", True), ("cadqn", "all", True), ("coalition", "off-board", True),
+    ("cadqn", "off-board", True, False), ("cadqn", "off-board", False, False), ("cadqn", "mutual", True, False),
+    ("cadqn", "all", True, False), ("cadqn", "off-board", True, True), ("cadqn", "all", True, True),
+    ("coalition", "off-board", True, True),
 )
 
 
+def label(planner: str, way: str, handover: bool) -> str:
+    """A row's planner column: ``cadqn/RIGHT_OF_WAY`` (``, no handover`` when off)."""
+    if planner != "cadqn":
+        return planner
+    return f"cadqn/{way}" + ("" if handover else ", no handover")
+
+
 def one(args: tuple) -> dict:
-    planner, way, safety, n, seed, faults = args
-    cfg = replace(BASE, n_robots=n, planner=planner, right_of_way=way, safety=safety, **(FAULTS if faults else {}))
+    planner, way, handover, safety, n, seed, faults = args
+    cfg = replace(BASE, n_robots=n, planner=planner, right_of_way=way, handover=handover, safety=safety, **(FAULTS if faults else {}))
     policies = load_policy_pair() if planner in USES_POLICIES else None
     s = run_mission(cfg, make_planner(planner, policies), seed).summary()
     s.update(s.pop("diagnostics"))
-    return {"planner": planner, "right_of_way": way, "safety": safety, "n": n, **{k: s.get(k) for k in (
-        "success", "simulated_time_s", "collisions", "min_separation_m", "safety_intervention_share", "box_violations",
+    return {"planner": planner, "right_of_way": way, "handover": handover, "safety": safety, "n": n, **{k: s.get(k) for k in (
+        "success", "simulated_time_s", "collisions", "min_separation_m", "safety_intervention_share", "handover_hold_share", "box_violations",
         "area_violations", "max_box_excess_m", "max_area_excess_m", "state_agreement_nodes", "state_agreement_signs",
         "state_agreement_boards", "board_pairs", "messages")}}
 
 
 def table(rows: list[dict]) -> list[dict]:
     out = []
-    for planner, way, safety in ROWS:
+    for planner, way, handover, safety in ROWS:
         for n in sorted({r["n"] for r in rows}):
-            mine = [r for r in rows if r["planner"] == planner and r["right_of_way"] == way and r["safety"] == safety and r["n"] == n]
+            mine = [r for r in rows if (r["planner"], r["right_of_way"], r["handover"], r["safety"], r["n"]) == (planner, way, handover, safety, n)]
             if not mine:
                 continue
             pairs = sum(r["board_pairs"] or 0 for r in mine)
             weighted = lambda key: (sum((r[key] or 0) * (r["board_pairs"] or 0) for r in mine) / pairs) if pairs else None  # noqa: E731
             out.append({
-                "planner": planner if planner != "cadqn" else f"cadqn/{way}", "safety": "on" if safety else "off", "robots": n, "missions": len(mine),
+                "planner": label(planner, way, handover), "safety": "on" if safety else "off", "robots": n, "missions": len(mine),
                 "complete_pct": 100 * np.mean([r["success"] for r in mine]),
                 "time_mean_s": float(np.mean([r["simulated_time_s"] for r in mine])),
                 "close_pairs_per_mission": float(np.mean([r["collisions"] for r in mine])),
                 "min_separation_m": float(np.min([r["min_separation_m"] for r in mine])),
                 "intervention_share_pct": 100 * float(np.mean([r["safety_intervention_share"] for r in mine])),
+                "handover_hold_pct": 100 * float(np.mean([r["handover_hold_share"] for r in mine])),
                 "box_violations": None if mine[0]["box_violations"] is None else int(sum(r["box_violations"] for r in mine)),
                 "area_violations": int(sum(r["area_violations"] for r in mine)),
                 "agreement_nodes_pct": None if weighted("state_agreement_nodes") is None else 100 * weighted("state_agreement_nodes"),
@@ -76,8 +86,8 @@ def main() -> None:
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--faults", action="store_true", help="the fault setting, default CA-DQN with and without the layer")
     a = p.parse_args()
-    rows = ROWS if not a.faults else (("cadqn", "off-board", False), ("cadqn", "off-board", True))
-    jobs = [(pl, way, sf, n, s, a.faults) for pl, way, sf in rows for n in a.sizes for s in range(a.seeds)]
+    rows = ROWS if not a.faults else (("cadqn", "off-board", True, False), ("cadqn", "off-board", True, True))
+    jobs = [(pl, way, ho, sf, n, s, a.faults) for pl, way, ho, sf in rows for n in a.sizes for s in range(a.seeds)]
     with ProcessPoolExecutor(a.workers) as pool:
         rows = list(pool.map(one, jobs, chunksize=4))
     summary = table(rows)

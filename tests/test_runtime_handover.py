@@ -15,6 +15,7 @@ GOAL = np.array([10.0, 10.0])
 
 
 def _goals(n: int) -> np.ndarray:
+    """The goal of each waiting robot (all share GOAL)."""
     return np.repeat(GOAL[None], n, axis=0)
 
 
@@ -22,11 +23,11 @@ def test_a_move_waits_while_a_robot_stands_on_its_goal_and_starts_once_it_is_gon
     h = Handover(2, DT)
     h.start(np.array([True, False]))
     positions = np.array([[5.5, 10.0], [10.3, 10.0]])  # robot 1 on robot 0's goal
-    assert h.held(_goals(2), positions).tolist() == [0]
-    assert h.held(_goals(2), positions).tolist() == [0] and h.holds == 2
+    assert h.held(_goals(1), positions).tolist() == [0]
+    assert h.held(_goals(1), positions).tolist() == [0] and h.holds == 2
     positions[1] = GOAL + [0.0, HANDOVER_RADIUS + 0.1]  # gone (it went the other way)
-    assert h.held(_goals(2), positions).size == 0 and not h.waiting.any()
-    assert h.held(_goals(2), positions).size == 0 and h.holds == 2  # released for good
+    assert h.held(_goals(1), positions).size == 0 and not h.waiting.any()
+    assert h.held(_goals(0), positions).size == 0 and h.holds == 2  # released for good
 
 
 def test_a_robot_leaving_the_node_releases_the_move_one_close_by_or_standing_does_not():
@@ -35,27 +36,27 @@ def test_a_robot_leaving_the_node_releases_the_move_one_close_by_or_standing_doe
     h.start(np.array([True, False]))
     near = LEAVING_RADIUS + 0.2
     positions = np.array([[5.5, 10.0], GOAL + [0.0, near]])
-    assert h.held(_goals(2), positions).tolist() == [0]  # first look: not known to be leaving
-    assert h.held(_goals(2), positions).tolist() == [0]  # standing off its node: not leaving
+    assert h.held(_goals(1), positions).tolist() == [0]  # first look: not known to be leaving
+    assert h.held(_goals(1), positions).tolist() == [0]  # standing off its node: not leaving
     positions[1] = GOAL + [0.0, near + 2 * step]
-    assert h.held(_goals(2), positions).size == 0  # receding beyond LEAVING_RADIUS: leaving
+    assert h.held(_goals(1), positions).size == 0  # receding beyond LEAVING_RADIUS: leaving
     h.start(np.array([True, False]))
     positions[1] = GOAL + [0.0, LEAVING_RADIUS - 0.5]
-    h.held(_goals(2), positions)
+    h.held(_goals(1), positions)
     positions[1] = GOAL + [0.0, LEAVING_RADIUS - 0.2]  # receding, but still on the node
-    assert h.held(_goals(2), positions).tolist() == [0]
+    assert h.held(_goals(1), positions).tolist() == [0]
 
 
 def test_a_robot_never_holds_its_own_move_and_an_unflagged_one_is_never_held():
     h = Handover(3, DT)
     h.start(np.array([True, False, False]))
     positions = np.array([GOAL, GOAL, [0.0, 0.0]])  # robot 0 already there; robot 1 too
-    held = h.held(_goals(3), positions)
+    held = h.held(_goals(1), positions)
     assert held.tolist() == [0]  # held by robot 1 only
     positions[1] = [30.0, 30.0]
-    assert h.held(_goals(3), positions).size == 0  # itself on its goal does not hold it
+    assert h.held(_goals(1), positions).size == 0  # itself on its goal does not hold it
     h.start(np.zeros(3, bool))
-    assert h.held(_goals(3), positions).size == 0 and h.holds == 1
+    assert h.held(_goals(0), positions).size == 0 and h.holds == 1
 
 
 @settings(max_examples=200, deadline=None)
@@ -70,7 +71,7 @@ def test_on_first_look_exactly_the_moves_with_another_robot_within_the_radius_ar
     h = Handover(n, DT)
     h.start(flagged)
     goals = positions[::-1].copy() + 0.7  # someone else's neighbourhood, mostly
-    held = set(h.held(goals, positions).tolist())
+    held = set(h.held(goals[flagged], positions).tolist())
     for i in range(n):
         others = [j for j in range(n) if j != i]
         crowded = any(np.hypot(*(goals[i] - positions[j])) <= HANDOVER_RADIUS for j in others)

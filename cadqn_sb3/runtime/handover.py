@@ -48,13 +48,13 @@ class Handover:
 
     def held(self, goals: np.ndarray, positions: np.ndarray) -> np.ndarray:
         """The robots whose move is still held this step (indices); the others that
-        were waiting are released. ``goals``: ``(N, 2)`` each robot's goal in the world
-        now (read only for the waiting ones); ``positions``: ``(N, 2)`` every robot
-        (failed ones too: a failed robot never leaves)."""
+        were waiting are released. ``goals``: ``(W, 2)`` the waiting robots' goals in
+        the world now, in id order (``waiting.nonzero()``); ``positions``: ``(N, 2)``
+        every robot (failed ones too: a failed robot never leaves)."""
         w = self.waiting.nonzero()[0]
         if not w.size:
             return w
-        offsets = goals[w, None, :] - positions[None, :, :]
+        offsets = goals[:, None, :] - positions[None, :, :]
         gap = np.hypot(offsets[..., 0], offsets[..., 1])
         gap[np.arange(len(w)), w] = np.inf  # a robot never holds its own move
         leaving = (gap > LEAVING_RADIUS) & (gap >= self._gap[w] + self.recede)

@@ -228,7 +228,8 @@ class Mission:
         """Hold the moves still waiting for their goal node to be vacated
         (:mod:`~cadqn_sb3.runtime.handover`): each starts later, from where its robot
         holds its place, and keeps at least ``CATCH_UP`` of its duration."""
-        goals = self._goal + np.where(self._relative[:, None], self.hale.position, 0.0)
+        w = self.handover.waiting.nonzero()[0]
+        goals = self._goal[w] + np.where(self._relative[w, None], self.hale.position, 0.0)
         held = self.handover.held(goals, self.robots.position)
         if held.size:
             self._t0[held] = self.time
