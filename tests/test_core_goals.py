@@ -26,6 +26,16 @@ def test_distinct_goal_nodes_are_left_alone():
     assert np.array_equal(distinct_targets(positions, targets, (0, 0), np.array([4, 2])), targets)
 
 
+def test_five_robots_on_a_board_after_a_collision_keep_what_they_cannot_change():
+    # two robots on one node (a collision): five on four nodes, all heading for one corner
+    positions = np.array([(0, 0), (1, 0), (1, 1), (0, 1), (0, 1)])
+    targets = np.array([(2, 0)] * 5)
+    out = distinct_targets(positions, targets, (0, 0), np.arange(5))
+    nodes = goal_nodes(out, (0, 0))
+    assert sorted(set(nodes)) == [(0, 0), (0, 1), (1, 0), (1, 1)]  # every board node used
+    assert nodes.count((1, 0)) == 2  # the one left without a free node keeps its target
+
+
 boards = st.integers(2, 4).flatmap(lambda n: st.tuples(
     st.permutations(range(4)).map(lambda p: p[:n]),
     st.lists(st.tuples(st.integers(-3, 4), st.integers(-3, 4)), min_size=n, max_size=n),

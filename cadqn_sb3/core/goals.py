@@ -22,7 +22,9 @@ def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[i
     A goal node only one robot has stays its; of the robots sharing one, the nearest to
     it (L1, then the lower id) keeps it -- a robot already on it keeps it -- and each
     other, in the same order, gets the free board node nearest its target (Euclidean,
-    then nearest the robot, then clockwise order) as its target instead.
+    then nearest the robot, then clockwise order) as its target instead. With more
+    robots than board nodes (two on one node: only after a collision) a robot left no
+    free node keeps its target.
 
     :param positions: ``(n, 2)`` node coordinates of the robots on the board.
     :param targets: ``(n, 2)`` their targets' coordinates (may lie off the board).
@@ -48,9 +50,10 @@ def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
     for *_, r in shared:
         goal = goals[r]
-        if goal in taken:  # the free node nearest its target, then nearest the robot, then first clockwise
+        free = [(x, y) for x, y in board if (x, y) not in taken]
+        if goal in taken and free:  # the free node nearest its target, then nearest the robot, then first clockwise
             (tx, ty), (px, py) = targets[r], positions[r]
-            goal = min((_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y)) for c, (x, y) in enumerate(board) if (x, y) not in taken)[3]
+            goal = min((_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y)) for c, (x, y) in enumerate(board) if (x, y) in free)[3]
             out[r] = goal
         taken.add(goal)
     return out
