@@ -38,7 +38,9 @@ For each operational robot:
    the grid's moves less the masked nodes); a move the right of way forbids becomes
    STAY (it only holds a robot back, it never changes what a policy reads). The chosen
    node is the robot's goal for the next tick (a lattice node as an offset from the
-   HALE, so it moves with the swarm; a target node in the world).
+   HALE, so it moves with the swarm; a target node in the world). With
+   ``config.handover`` a move onto a lattice node is flagged ``wait_clear``: it starts
+   only once the robot there has left the node (:mod:`~cadqn_sb3.runtime.handover`).
 
 A neighbour the robot presumes failed (it has watched it stand still for
 ``FAIL_DETECT_TIME``, :mod:`~cadqn_sb3.runtime.memory`) is an obstacle: it holds its node,

@@ -12,7 +12,9 @@ mission seed, so a seed fixes the mission.
 **Reference points.** A command asks a robot to be at a goal by a time; from where the
 robot stands when it is given, the robot's reference point moves to the goal at a
 constant rate and stays there (in the HALE's frame for grid nodes, which move with the
-swarm; in the world for targets). The PI controller turns the reference into the
+swarm; in the world for targets). A move the planner flags ``wait_clear`` starts only
+once its goal is vacated (:mod:`~cadqn_sb3.runtime.handover`): until then its reference
+holds where the robot stands. The PI controller turns the reference into the
 velocity command, heading and speed (:mod:`~cadqn_sb3.runtime.robots`). A planner that keeps the swarm box has every
 reference bounded by the box (shrunk by ``BOX_MARGIN``) and the area, so no command
 leads a robot out of either; the safety layer's detours respect both too; and no
