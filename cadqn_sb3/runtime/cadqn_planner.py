@@ -208,7 +208,11 @@ class CadqnPlanner:
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
         # a move onto a grid node waits for the node to be vacated (target points do not:
         # a robot that has visited a target may stay on it, and would hold the next visitor)
-        wait = relative & np.isin(np.arange(n), list(actions)) if self.cfg.handover else None
+        wait = None
+        if self.cfg.handover:
+            wait = np.zeros(n, dtype=bool)
+            wait[list(actions)] = True
+            wait &= relative
         return Commands(offsets, relative, arrive, wait)
 
     def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box", heading: tuple[int, int] | None) -> dict | None:
