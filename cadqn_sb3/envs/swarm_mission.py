@@ -67,8 +67,9 @@ class SwarmMission(ParallelEnv):
     each operational robot's CA-DQN stack builds its context-aware grid and its
     conflict or conflict-free state from its own sensing; its agent picks one of the
     five grid moves; the move's node becomes the robot's waypoint, which the robot's PI
-    controller tracks (as in ``cadqn mission``) until the next decision. A robot that
-    fails leaves ``agents``.
+    controller tracks (as in ``cadqn mission``, a move onto a lattice node starting only
+    once the robot there has left it, unless ``handover=False``) until the next
+    decision. A robot that fails leaves ``agents``.
 
     ## Action Space
 
