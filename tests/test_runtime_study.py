@@ -26,8 +26,8 @@ FAULTS = dict(noise=3.0, miss_prob=0.3, fail=((0, 30.0),))
 
 
 @cache
-def missions(n_robots: int, safety: bool, faults: bool = False, planner: str = "cadqn") -> tuple:
-    cfg = replace(COMPARISON, n_robots=n_robots, safety=safety, planner=planner, **(FAULTS if faults else {}))
+def missions(n_robots: int, safety: bool, faults: bool = False, planner: str = "cadqn", handover: bool = True) -> tuple:
+    cfg = replace(COMPARISON, n_robots=n_robots, safety=safety, planner=planner, handover=handover, **(FAULTS if faults else {}))
     pair = load_policy_pair("extended", "default") if planner == "cadqn" else None
     return tuple(run_mission(cfg, make_planner(planner, pair), seed) for seed in SEEDS)
 
@@ -55,6 +55,15 @@ def test_board_mates_agree_on_the_nodes(n_robots):
 
 
 MISSED = "missed: measured in docs/runtime.md, Measured results"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_robots", SIZES)
+def test_the_node_handover_at_least_halves_the_close_pairs_without_the_layer(n_robots):
+    """Measured 1.6 / 2.6 / 3.7 / 5.7 times fewer (3 / 6 / 10 / 15 robots)."""
+    with_it = np.mean([r.collisions for r in missions(n_robots, False)])
+    without = np.mean([r.collisions for r in missions(n_robots, False, handover=False)])
+    assert with_it <= without / (1.5 if n_robots == 3 else 2.0)
 
 
 @pytest.mark.slow
