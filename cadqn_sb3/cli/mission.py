@@ -153,7 +153,7 @@ def summary_lines(result: MissionResult) -> list[str]:
         f"success: {result.success} ({done}); neutralised {s['targets_neutralised']}/{s['n_targets']}",
         f"collisions (pairs closer than {result.config.safety_distance:g} m, safety layer {'on' if result.config.safety else 'off'}): {result.collisions}; closest approach {result.min_separation:.2f} m",
         f"safety interventions: {result.interventions} robot-steps, {100 * result.intervention_share:.1f} % ({result.deflections} turned, {result.slowdowns} slowed)",
-        *([f"handover holds: {result.handover_holds} robot-steps, {100 * result.handover_share:.1f} % (moves waiting for their node to be vacated)"] if result.config.handover and result.config.planner == "cadqn" else []),
+        *([f"handover holds: {result.handover_holds} robot-steps, {100 * result.handover_share:.1f} % (moves waiting for their node to be vacated)"] if result.config.handover and result.config.planner in USES_POLICIES else []),
         f"inside the swarm box: {s.get('box_violations', 0)} robot-steps over it by > 1 m; inside the area: {s.get('area_violations', 0)} robot-steps outside",
         *([f"state agreement on boards ({d['board_pairs']} pairs): nodes {_pct(d['state_agreement_nodes'])}, goal signs {_pct(d['state_agreement_signs'])}, same board {_pct(d['state_agreement_boards'])}"] if "board_pairs" in d else []),
         f"distance travelled: {s['total_distance_m']:.0f} m in all ({', '.join(f'{d:.0f}' for d in result.distance)})",

@@ -50,11 +50,11 @@ def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
     for *_, r in shared:
         goal = goals[r]
-        free = [(x, y) for x, y in board if (x, y) not in taken]
-        if goal in taken and free:  # the free node nearest its target, then nearest the robot, then first clockwise
+        if goal in taken:  # the free node nearest its target, then nearest the robot, then first clockwise
             (tx, ty), (px, py) = targets[r], positions[r]
-            goal = min((_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y)) for c, (x, y) in enumerate(board) if (x, y) in free)[3]
-            out[r] = goal
+            free = [(_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y)) for c, (x, y) in enumerate(board) if (x, y) not in taken]
+            if free:  # none only with five robots on the board (after a collision)
+                goal = out[r] = min(free)[3]
         taken.add(goal)
     return out
 

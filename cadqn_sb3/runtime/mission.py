@@ -231,12 +231,7 @@ class Mission:
         (:mod:`~cadqn_sb3.runtime.handover`): each starts later, from where its robot
         holds its place, and keeps at least ``CATCH_UP`` of its duration."""
         w = self.handover.waiting.nonzero()[0]
-        goals = self._goal[w]
-        relative = self._relative[w]
-        if relative.all():  # (the CA-DQN planner flags lattice nodes only)
-            goals = goals + self.hale.position
-        elif relative.any():
-            goals = goals + np.where(relative[:, None], self.hale.position, 0.0)
+        goals = self._goal[w] + np.where(self._relative[w, None], self.hale.position, 0.0)
         held = self.handover.held(goals, self.robots.position)
         if held.size:
             self._t0[held] = self.time
