@@ -87,32 +87,33 @@ def identify(
     :param robots: nodes of the sensed neighbours, in id order.
     :param exists: whether a grid node was generated.
     """
-    verdict = Scenario(conflict=False)
+    blocked: set[Node] = set()
     goal_region = region3(own, goal)
-
-    def conflict_with(candidates: list[int]) -> bool:
-        x0, y0 = own
-        _, nearest = min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])
-        origin = board_toward(own, robots[nearest], goal, exists)
-        if origin is not None:
-            ox, oy = origin
-            for x, y in robots:
-                if ox <= x <= ox + 1 and oy <= y <= oy + 1:
-                    verdict.conflict, verdict.origin = True, origin
-                    return True
-        verdict.blocked.update(robots[i] for i in candidates)
-        return False
-
     for t in other_targets:
         if _inside(t, goal_region):
-            verdict.blocked.add(t)
-            near_t = _within(robots, region3(own, t))
-            if near_t and conflict_with(near_t):
-                return verdict
-    in_goal = _within(robots, goal_region)
-    if in_goal:
-        conflict_with(in_goal)
-    return verdict
+            blocked.add(t)
+            origin = _conflict_board(own, goal, robots, _within(robots, region3(own, t)), exists, blocked)
+            if origin is not None:
+                return Scenario(True, origin, blocked)
+    origin = _conflict_board(own, goal, robots, _within(robots, goal_region), exists, blocked)
+    return Scenario(origin is not None, origin, blocked)
+
+
+def _conflict_board(own: Node, goal: Node, robots: Sequence[Node], candidates: list[int], exists: Callable[[Node], bool], blocked: set[Node]) -> Node | None:
+    """*Conflict with a robot* (see module doc) for the ``candidates`` (indices into
+    ``robots``): the board's origin, or None, the candidates then added to ``blocked``."""
+    if not candidates:
+        return None
+    x0, y0 = own
+    _, nearest = min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])
+    origin = board_toward(own, robots[nearest], goal, exists)
+    if origin is not None:
+        ox, oy = origin
+        for x, y in robots:
+            if ox <= x <= ox + 1 and oy <= y <= oy + 1:
+                return origin
+    blocked.update(robots[i] for i in candidates)
+    return None
 
 
 def _within(nodes: Sequence[Node], region: tuple[range, range]) -> list[int]:
