@@ -300,19 +300,21 @@ class CadqnPlanner:
                 destinations[a] = (positions[g], g in on_target)
         yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
         ends = {a: points[steps[a] if steps[a] >= 0 else nodes[k]] for a in moves if a != _STAY}
-        allowed = np.array([free and clear for free, clear in zip(available, self._right_of_way(k, yield_to, nodes, sight, points, ends))])
+        allowed = np.array(self._right_of_way(k, yield_to, nodes, sight, points, ends, available))
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
             "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0],
         }
 
-    def _right_of_way(self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]]) -> list[bool]:
-        """Per action (5): whether the right-of-way rule allows the move (see the module doc).
-        Only the moves in ``ends`` (the mask's, less STAY, with the point each ends at)
-        are checked: the others are masked anyway, and STAY is always allowed.
+    def _right_of_way(
+        self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]], available: list[bool]
+    ) -> list[bool]:
+        """Per action (5): whether the move is ``available`` (the mask) and the right-of-way
+        rule allows it (see the module doc). Only the moves in ``ends`` (the mask's, less
+        STAY, with the point each ends at) are checked: STAY is always allowed.
         ``points``: the node positions of this robot's (deformed) grid."""
-        allowed = [True] * N_ACTIONS
+        allowed = list(available)
         if nb_ids:
             rank = self._ranks
             # higher priority: keep clear of every node it can step to
@@ -320,8 +322,9 @@ class CadqnPlanner:
             nodes_at = sight.lattice.position_list
             # the reachable nodes first: they are what most often holds a move back
             avoid = [points[g] for g in reach] + [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids]
+            min_square = self.clearance**2
             for a, end in ends.items():
-                allowed[a] = _clear_of(end, avoid, self.clearance**2)
+                allowed[a] = _clear_of(end, avoid, min_square)
         return allowed
 
     def _measure_agreement(self, plans: dict) -> None:
