@@ -19,6 +19,8 @@ robot released late still arrives near the next decision.
 
 import numpy as np
 
+from cadqn_sb3.runtime.sensors import pairwise_hypot
+
 #: Another robot this close to a flagged move's goal holds the move, m (the safety
 #: distance, 2 m, plus room for a robot off its node by tracking error).
 HANDOVER_RADIUS = 2.5
@@ -54,8 +56,7 @@ class Handover:
         w = self.waiting.nonzero()[0]
         if not w.size:
             return w
-        offsets = goals[:, None, :] - positions[None, :, :]
-        gap = np.hypot(offsets[..., 0], offsets[..., 1])
+        gap = pairwise_hypot(goals, positions)
         gap[np.arange(len(w)), w] = np.inf  # a robot never holds its own move
         leaving = (gap > LEAVING_RADIUS) & (gap >= self._gap[w] + self.recede)
         clear = ((gap > HANDOVER_RADIUS) | leaving).all(axis=1)

@@ -282,7 +282,7 @@ class Mission:
         once; ``close_onsets`` counts them per robot) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
         counts them from the trace."""
         self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
-        d2 = np.where(self._operational_pairs(), self._pairs[1], np.inf)
+        d2 = np.where(self._operational_pairs(), self._pairs[2], np.inf)
         if self._n_alive > 1:
             closest = float(d2.min())
             if closest < self._closest:  # sqrt is monotone: the squares decide

@@ -39,10 +39,11 @@ _OFFSETS = np.array([0.0] + [s * k * 2 * np.pi / N_DIRECTIONS for k in range(1, 
 _DESIRED = np.arange(N_DIRECTIONS) == 0
 
 
-def pair_offsets(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``rel[i, j] = p_j - p_i`` ``(N, N, 2)`` and the squared distances ``(N, N)``."""
-    rel = positions[None, :, :] - positions[:, None, :]
-    return rel, rel[..., 0] ** 2 + rel[..., 1] ** 2
+def pair_offsets(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``dx[i, j], dy[i, j]``: ``p_j - p_i`` and the squared distances, each ``(N, N)``."""
+    x, y = positions[:, 0], positions[:, 1]
+    dx, dy = x[None, :] - x[:, None], y[None, :] - y[:, None]
+    return dx, dy, dx**2 + dy**2
 
 
 def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
@@ -51,23 +52,19 @@ def guard_distance(safety_distance: float, v_max: float, dt: float) -> float:
 
 
 class Guarded(NamedTuple):
-    """The pairs of one control step the rule can bind: the ordered pairs ``(i, j)`` of
-    distinct robots inside the guard distance, by ``i`` then ``j`` -- each pair's ``robot``
-    ``i``, its offset ``p_j - p_i`` as ``dx``, ``dy`` and its ``room``
+    """The pairs of one control step the rule can bind, as ``(N, N)`` arrays over robots
+    ``i`` and neighbours ``j``: ``near``, the distinct robots inside the guard distance;
+    the offset ``p_j - p_i`` as ``dx``, ``dy``; the ``room``
     ``d (d - safety_distance - ROUNDING_MARGIN) / 2``, the largest ``step . (p_j - p_i)``
-    robot ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``), all
-    ``(P,)``; the robots that have pairs, ``rows`` ``(R,)`` in order, with the index of each
-    one's first pair, ``starts`` (its pairs run to the next one's), and each pair's
-    robot's place in ``rows``, ``row`` ``(P,)``. The rule only ever looks at these pairs (a
-    step without any is done at once)."""
+    robot ``i`` may take toward ``j`` (the half of the room left, scaled by ``d``; read only
+    where ``near``); and ``any``, whether there is any such pair (a step without any is
+    done at once)."""
 
-    robot: np.ndarray
+    near: np.ndarray
     dx: np.ndarray
     dy: np.ndarray
     room: np.ndarray
-    rows: np.ndarray
-    starts: np.ndarray
-    row: np.ndarray
+    any: bool
 
 
 #: No robots (the deflections of a step without any).
@@ -95,19 +92,16 @@ class SafetyLayer:
         """The guard distance, m."""
         return guard_distance(self.safety_distance, self.v_max, self.dt)
 
-    def guarded(self, positions: np.ndarray, pairs: tuple[np.ndarray, np.ndarray] | None = None) -> Guarded:
+    def guarded(self, positions: np.ndarray, pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Guarded:
         """The pairs of this step (computed once a step and handed to :meth:`deflect`
         and :meth:`limit`); ``pairs``: :func:`pair_offsets` of these positions, if
         already computed."""
-        rel, d2 = pairs if pairs is not None else pair_offsets(positions)
-        n = len(d2)
+        dx, dy, d2 = pairs if pairs is not None else pair_offsets(positions)
         near = d2 < self.guard**2
-        near.ravel()[:: n + 1] = False  # no robot is its own neighbour (np.fill_diagonal, without its checks)
-        i, j = near.nonzero()
-        d, offset = np.sqrt(d2[i, j]), rel[i, j]
-        rows = near.any(axis=1).nonzero()[0]
+        near.ravel()[:: len(d2) + 1] = False  # no robot is its own neighbour (np.fill_diagonal, without its checks)
+        d = np.sqrt(d2)
         room = d * (d - self.safety_distance - ROUNDING_MARGIN) / 2
-        return Guarded(i, offset[:, 0], offset[:, 1], room, rows, i.searchsorted(rows), rows.searchsorted(i))
+        return Guarded(near, dx, dy, room, bool(np.count_nonzero(near)))
 
     def deflect(
         self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
@@ -119,21 +113,19 @@ class SafetyLayer:
         candidate may not take a robot out of that box within ``reach`` m."""
         g = guarded if guarded is not None else self.guarded(positions)
         self._deflected = _NO_ROBOTS
-        if g.rows.size == 0:
+        if not g.any:
             return psi_d
-        i = g.robot
         x, y = np.cos(psi_d), np.sin(psi_d)  # the desired headings first: one whose step keeps the rule is kept
-        turning = np.logical_or.reduceat(step[i] * (x[i] * g.dx + y[i] * g.dy) > g.room, g.starts) & (step[g.rows] > 0)
+        closing = step[:, None] * (x[:, None] * g.dx + y[:, None] * g.dy) > g.room
+        turning = np.logical_or.reduce(closing & g.near, axis=1) & (step > 0)
         if not np.count_nonzero(turning):
             return psi_d
-        rows = g.rows[turning]  # (r,) and their pairs
-        mine = turning[g.row]
-        i, dx, dy, room = i[mine], g.dx[mine, None], g.dy[mine, None], g.room[mine, None]
-        row = rows.searchsorted(i)
+        rows = turning.nonzero()[0]  # (r,), each against every robot (N) along each candidate (C)
         angles = psi_d[rows, None] + _OFFSETS[None, :]  # (r, C), the desired heading first
         cos, sin = np.cos(angles), np.sin(angles)
-        broken = step[i, None] * (cos[row] * dx + sin[row] * dy) > room  # (p, C)
-        feasible = ~np.logical_or.reduceat(broken, i.searchsorted(rows))
+        dx, dy, room = g.dx[rows, :, None], g.dy[rows, :, None], g.room[rows, :, None]
+        broken = step[rows, None, None] * (cos[:, None, :] * dx + sin[:, None, :] * dy) > room  # (r, N, C)
+        feasible = ~np.logical_or.reduce(broken & g.near[rows, :, None], axis=1)
         if lo is not None and hi is not None:
             lo, hi = (b[rows, :, None] if np.ndim(b) == 2 else np.asarray(b)[None, :, None] for b in (lo, hi))
             unit = np.concatenate((cos[:, None], sin[:, None]), axis=1)  # (r, 2, C)
@@ -155,17 +147,15 @@ class SafetyLayer:
         ``heading``, if already computed)."""
         g = guarded if guarded is not None else self.guarded(positions)
         deflected, self._deflected = self._deflected, _NO_ROBOTS
-        if g.rows.size == 0:
+        if not g.any:
             self.interventions += deflected.size
             return speed
         h = np.stack([np.cos(heading), np.sin(heading)], axis=1) if direction is None else direction
-        unit = h[g.robot]
-        toward = unit[:, 0] * g.dx + unit[:, 1] * g.dy
+        toward = h[:, 0, None] * g.dx + h[:, 1, None] * g.dy
         # the speed each pair allows (none where the heading does not close on the
         # neighbour; every cap is >= 0, so a robot standing still is never capped)
-        allows = np.divide(np.maximum(g.room, 0.0), toward * self.dt, out=np.full(len(toward), np.inf), where=toward > 0)
-        cap = np.full(len(speed), np.inf)
-        cap[g.rows] = np.minimum.reduceat(allows, g.starts)
+        allows = np.divide(np.maximum(g.room, 0.0), toward * self.dt, out=np.full(toward.shape, np.inf), where=g.near & (toward > 0))
+        cap = np.minimum.reduce(allows, axis=1)
         slow = cap < speed
         capped = speed.copy()
         capped[slow] = cap[slow]
