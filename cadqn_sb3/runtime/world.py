@@ -54,19 +54,20 @@ def start_positions(rng: np.random.Generator, n_robots: int, side: float, separa
     """``(n, 2)`` robot start positions in the ``side`` x ``side`` square at the area's
     bottom-left corner, pairwise at least ``separation`` apart (dart throwing; the square
     is grown by 10 % whenever 200 darts in a row miss, so it always finishes)."""
-    placed: list[np.ndarray] = []
-    misses = 0
-    while len(placed) < n_robots:
+    placed = np.empty((n_robots, 2))
+    count = misses = 0
+    while count < n_robots:
         p = rng.uniform(0.0, side, size=2)
-        if all(np.hypot(*(p - q)) >= separation for q in placed):
-            placed.append(p)
+        if not np.count_nonzero(pairwise_hypot(p[None], placed[:count]) < separation):  # none placed too close
+            placed[count] = p
+            count += 1
             misses = 0
         else:
             misses += 1
             if misses >= 200:
                 side *= 1.1
                 misses = 0
-    return np.array(placed)
+    return placed
 
 
 @dataclass
