@@ -93,7 +93,8 @@ class Sweep:
         # look no further than the lookahead, or the progress can cut across to a later
         # stretch of the sweep that passes nearby, skipping the rest of a lane
         ahead = (self.progress + self._window) % len(self.path)
-        d = np.hypot(*(self.path[ahead] - hale).T)
+        gap = self.path[ahead] - hale
+        d = np.hypot(gap[:, 0], gap[:, 1])
         nearest = int(d.argmin())
         if d[nearest] <= self.radius and nearest > 0:  # the HALE's projection on the sweep
             self.progress, self.moved_at = int(ahead[nearest]), time

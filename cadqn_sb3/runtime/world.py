@@ -130,7 +130,7 @@ class Targets:
         if alive is not None:
             eligible &= np.asarray(alive, dtype=bool)[None, :]
         new = []
-        for row in np.flatnonzero(eligible.any(axis=1)):
+        for row in np.flatnonzero(eligible.any(axis=1)).tolist():
             j = int(live[row])
             i = int(np.argmin(np.where(eligible[row], dist[row], np.inf)))
             self.visited[j, i] = True
