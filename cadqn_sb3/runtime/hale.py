@@ -39,10 +39,11 @@ class Hale:
         (stay put if none is operational). With ``tether`` (m) it keeps the swarm intact:
         it goes no further than ``tether`` (Chebyshev) from any operational robot, where
         the robots' spread allows it. (Two numbers: plain floats, not numpy.)"""
-        if not np.count_nonzero(operational):
+        count = np.count_nonzero(operational)
+        if not count:
             self.velocity = np.zeros(2)
             return
-        team = robots[operational]
+        team = robots if count == len(robots) else robots[operational]
         x, y = self.position.tolist()
         cx, cy = (np.add.reduce(team, axis=0) / len(team)).tolist()  # team.mean(axis=0), without its wrapper
         vx, vy = self.gain * (cx - x), self.gain * (cy - y)
@@ -52,7 +53,8 @@ class Hale:
             vx, vy = vx * scale, vy * scale
         new = [x + vx * dt, y + vy * dt]
         if tether is not None:
-            lo, hi = (np.maximum.reduce(team, axis=0) - tether).tolist(), (np.minimum.reduce(team, axis=0) + tether).tolist()
+            xs, ys = team[:, 0].tolist(), team[:, 1].tolist()
+            lo, hi = [max(xs) - tether, max(ys) - tether], [min(xs) + tether, min(ys) + tether]
             new = [_clip(v, a, b) if a <= b else v for v, a, b in zip(new, lo, hi)]
         nx, ny = self._bounded(*new)
         self.velocity = np.array([(nx - x) / dt, (ny - y) / dt])
