@@ -1,13 +1,15 @@
 """The steppable mission and the planner interface: a scripted planner drives it through
-the protocol; the CA-DQN grid rule gives two robots that sense each other the same board."""
+the protocol; the CA-DQN grid rule gives two robots that sense each other the same board;
+the goal oracle (a diagnostic) gives board mates their own goals."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cadqn_sb3.runtime import Commands, Mission, MissionConfig, Observation, Planner, PlannerSetup
+from cadqn_sb3.runtime import CadqnPlanner, Commands, Mission, MissionConfig, Observation, Planner, PlannerSetup, run_mission
 from cadqn_sb3.runtime.context_grid import assign_nodes, build_lattice
+from test_runtime_doubles import greedy_pair
 
 CFG = MissionConfig(n_robots=3, n_targets=2, area=(50.0, 50.0), time_limit=20.0, safety=False)
 
@@ -131,3 +133,19 @@ def test_no_command_takes_a_robot_out_of_its_box_or_the_area(seed, n, safety):
         mission.step()
     check = mission.result().containment
     assert check["box_violations"] == 0 and check["area_violations"] == 0
+
+
+def test_the_goal_oracle_makes_every_board_pairs_goal_signs_agree():
+    """``mate_goals="oracle"`` (a diagnostic) makes every board pair's goal signs agree;
+    the default infers them, and they disagree in this crowded mission."""
+    cfg = MissionConfig(n_robots=10, n_targets=8, area=(60.0, 60.0), time_limit=40.0, safety=False)
+    inferred = run_mission(cfg, CadqnPlanner(greedy_pair()), seed=3).diagnostics
+    oracle = run_mission(cfg, CadqnPlanner(greedy_pair(), mate_goals="oracle"), seed=3).diagnostics
+    assert inferred["board_pairs"] > 0 and oracle["board_pairs"] > 0
+    assert inferred["state_agreement_signs"] < 1.0
+    assert oracle["state_agreement_signs"] == 1.0
+
+
+def test_an_unknown_mate_goal_model_is_refused():
+    with pytest.raises(ValueError, match="mate_goals must be one of"):
+        CadqnPlanner(None, mate_goals="telepathy")

@@ -93,6 +93,8 @@ SWEEP_PATIENCE = 10.0
 MOVE_SHARE = 0.8
 #: Extra room beyond the safety distance a move must keep from other robots, m.
 CLEARANCE_MARGIN = 1.5
+#: What a robot takes for its mates' goals (:class:`CadqnPlanner`'s ``mate_goals``).
+MATE_GOALS = ("inferred", "oracle")
 _STAY = 4
 #: The move mask at each node of a 2x2 conflict board (offsets from its origin), made
 #: once (each plan gets a copy).
@@ -108,12 +110,20 @@ class CadqnPlanner:
 
     :param policies: the conflict and conflict-free policies (None: a planner that
         only plans, for an environment whose agents choose the moves).
+    :param mate_goals: what a robot's conflict state and right of way take for its
+        mates' goals: ``"inferred"`` (default: what it can know, the module doc's last
+        paragraph) or ``"oracle"``, a diagnostic no robot could run: each mate's own
+        goal of this decision (every robot is planned twice), to measure what agreeing
+        on the mates' goals is worth (``benchmarks/goal_oracle.py``).
     """
 
     keeps_swarm_box = True
 
-    def __init__(self, policies: PolicyPair | None):
+    def __init__(self, policies: PolicyPair | None, mate_goals: str = "inferred"):
+        if mate_goals not in MATE_GOALS:
+            raise ValueError(f"mate_goals must be one of {MATE_GOALS}, got {mate_goals!r}")
         self.policies = policies
+        self.mate_goals = mate_goals
         self.decisions = 0
         self.messages = 0
 
@@ -173,9 +183,12 @@ class CadqnPlanner:
         hale = obs.hale.tolist()
         headings = {goal: search_heading(hale, goal) for goal in map(tuple, goals)}  # most robots share the sweep's
         box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
-        plans = {}
-        for k in obs.alive.nonzero()[0].tolist():
-            plans[k] = self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])])
+        alive = obs.alive.nonzero()[0].tolist()
+        self._own_goals: dict[int, tuple[int, int]] = {}
+        if self.mate_goals == "oracle":  # a first pass for every robot's own goal
+            first = {k: self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])]) for k in alive}
+            self._own_goals = {k: p["goal"] for k, p in first.items() if p is not None}
+        plans = {k: self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])]) for k in alive}
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -257,7 +270,9 @@ class CadqnPlanner:
 
         def goal_of(r: int) -> tuple[int, int]:
             if r not in goals:
-                if r in choice:
+                if r != k and r in self._own_goals:  # the "oracle" diagnostic
+                    goals[r] = self._own_goals[r]
+                elif r in choice:
                     goals[r] = target_cell(choice[r])
                 elif cfg.search == "spread" and r == k:
                     goals[r] = spread_node(lattice.cells, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
