@@ -41,6 +41,7 @@ import numpy as np
 
 from cadqn_sb3.core import MOVES
 from cadqn_sb3.runtime import CadqnPlanner, Mission, MissionConfig
+from cadqn_sb3.runtime.cadqn_planner import MATE_GOALS
 from cadqn_sb3.runtime.config import RIGHT_OF_WAY
 from cadqn_sb3.runtime.context_grid import build_lattice
 from cadqn_sb3.runtime.policies import load_policy_pair
@@ -112,9 +113,9 @@ def snapshot(cfg: MissionConfig, planner: CadqnPlanner, obs, commands) -> dict:
     return {"plans": plans, "near": obs.near.copy(), "relative": np.asarray(commands.relative).copy(), "cells": cells, "off": off, "busy": busy}
 
 
-def run(cfg: MissionConfig, seed: int, policies) -> tuple[list[tuple[str, str, float, int, int]], dict]:
+def run(cfg: MissionConfig, seed: int, policies, mate_goals: str = "inferred") -> tuple[list[tuple[str, str, float, int, int]], dict]:
     """Close-pair onsets of one mission as (class, phase, time, i, j), and its summary."""
-    planner = CadqnPlanner(policies)
+    planner = CadqnPlanner(policies, mate_goals=mate_goals)
     mission = Mission(cfg, planner)
     mission.reset(seed)
     n = cfg.n_robots
@@ -145,6 +146,7 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=10, help="missions per swarm size (seeds 0..N-1)")
     p.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes")
     p.add_argument("--right-of-way", default=BASE.right_of_way, choices=RIGHT_OF_WAY)
+    p.add_argument("--mate-goals", default="inferred", choices=MATE_GOALS, help="the mates' goals a robot reads: inferred (default) or the oracle diagnostic (benchmarks/goal_oracle.py)")
     p.add_argument("--json", type=Path, default=None, help="write every onset here")
     a = p.parse_args()
     policies = load_policy_pair()
@@ -154,7 +156,7 @@ def main() -> None:
         cfg = replace(BASE, n_robots=n, right_of_way=a.right_of_way)
         onsets, runs = [], []
         for seed in range(a.seeds):
-            found, summary = run(cfg, seed, policies)
+            found, summary = run(cfg, seed, policies, a.mate_goals)
             onsets += [(seed, *o) for o in found]
             runs.append(summary)
         by_class = Counter(o[1] for o in onsets)
