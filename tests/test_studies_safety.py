@@ -147,8 +147,11 @@ def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
 
 
-KILL_ARGS = ["time_vs_robots", "--runs", "4", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40",
+#: 24 runs: enough that a loaded machine cannot finish the study between the test's last
+#: look at the table (3 rows) and its signal (with 12 runs it once did, under load).
+KILL_ARGS = ["time_vs_robots", "--runs", "8", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40",
              "--time-limit", "30", "--no-progress", "--workers", "2"]
+KILL_RUNS = 24
 
 
 @pytest.fixture(scope="module")
@@ -172,7 +175,7 @@ def test_a_study_stopped_by_a_signal_resumes_to_the_same_csv(tmp_path, whole, si
     err = proc.communicate(timeout=60)[1]  # EOF: the study and all its workers are gone
     assert proc.returncode != 0 and "Traceback" not in err, err
     kept = len(table.read_bytes().splitlines()) - 1
-    assert 3 <= kept < 12, "the signal came too late to interrupt the study"
+    assert 3 <= kept < KILL_RUNS, "the signal came too late to interrupt the study"
     resumed = subprocess.run(study_command(*KILL_ARGS, "--out", str(tmp_path)), capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0 and "found done" in resumed.stdout, resumed.stderr
     assert table.read_bytes() == whole
