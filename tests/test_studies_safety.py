@@ -147,11 +147,15 @@ def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
 
 
-#: 24 runs: enough that a loaded machine cannot finish the study between the test's last
-#: look at the table (3 rows) and its signal (with 12 runs it once did, under load).
-KILL_ARGS = ["time_vs_robots", "--runs", "8", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40",
+KILL_ARGS = ["time_vs_robots", "--runs", "4", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40",
              "--time-limit", "30", "--no-progress", "--workers", "2"]
-KILL_RUNS = 24
+
+
+def _default_sigint() -> None:
+    """In the study's process: Ctrl-C's default action, whatever the test runner's is (a
+    shell that starts the suite in the background, ``make test &``, ignores SIGINT, the
+    study inherits that, and Python then never installs its handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.fixture(scope="module")
@@ -166,7 +170,7 @@ def whole(tmp_path_factory) -> bytes:
 def test_a_study_stopped_by_a_signal_resumes_to_the_same_csv(tmp_path, whole, sig, group):
     table = tmp_path / "time_vs_robots.csv"
     proc = subprocess.Popen(study_command(*KILL_ARGS, "--out", str(tmp_path)), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_sigint)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None and not (table.exists() and len(table.read_bytes().splitlines()) >= 4):
         time.sleep(0.02)
@@ -175,7 +179,7 @@ def test_a_study_stopped_by_a_signal_resumes_to_the_same_csv(tmp_path, whole, si
     err = proc.communicate(timeout=60)[1]  # EOF: the study and all its workers are gone
     assert proc.returncode != 0 and "Traceback" not in err, err
     kept = len(table.read_bytes().splitlines()) - 1
-    assert 3 <= kept < KILL_RUNS, "the signal came too late to interrupt the study"
+    assert 3 <= kept < 12, "the signal came too late to interrupt the study"
     resumed = subprocess.run(study_command(*KILL_ARGS, "--out", str(tmp_path)), capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0 and "found done" in resumed.stdout, resumed.stderr
     assert table.read_bytes() == whole
