@@ -1,0 +1,88 @@
+"""Where CA-DQN's mission time goes after a target is seen: for every target, when a
+robot first senses it, when it first lies inside the swarm box (CA-DQN only) and when it
+is neutralised, beside the coalition baseline's sighting-to-neutralisation delay.
+Comparison setting (90 x 90 m, 15 targets, r_g 20 m, 30 x 30 m box, 300 s), safety layer
+on, shipped policies.
+
+A target seen outside the box comes in only when the swarm moves there (the pursuit of
+`runtime/search.py`, or a later pass of the sweep): ``late`` counts the targets that
+entered the box more than ``LATE`` s after their first sighting.
+
+    python benchmarks/pursuit_delays.py --seeds 20 --robots 3 6 15
+"""
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"  # one thread a worker, before numpy loads its BLAS
+
+import argparse  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from dataclasses import replace  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from cadqn_sb3.planners import USES_POLICIES, make_planner  # noqa: E402
+from cadqn_sb3.runtime import Mission, MissionConfig  # noqa: E402
+from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
+
+BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
+#: A target entering the box this long after its first sighting counts as ``late``, s.
+LATE = 20.0
+
+
+def one(args: tuple[str, int, int]) -> dict:
+    """One mission: ``(planner, robots, seed)`` -> each target's first sighting, first
+    time inside the box (NaN for the coalition) and neutralisation, and the mission time."""
+    planner, n, seed = args
+    cfg = replace(BASE, n_robots=n, planner=planner)
+    mission = Mission(cfg, make_planner(planner, load_policy_pair() if planner in USES_POLICIES else None))
+    mission.reset(seed)
+    seen = np.full(cfg.n_targets, np.nan)
+    in_box = np.full(cfg.n_targets, np.nan)
+    while not mission.done:
+        if mission.decision_due:
+            obs = mission.observe()
+            mission.command(mission.planner.decide(obs))
+            seen[np.isnan(seen) & obs.readings.seen.any(axis=0)] = obs.time
+            if planner in USES_POLICIES:
+                inside = (np.abs(mission.targets.positions - obs.hale) <= cfg.swarm_radius).all(axis=1)
+                in_box[np.isnan(in_box) & inside] = obs.time
+        mission.advance()
+    result = mission.result()
+    return {"seen": seen, "in_box": in_box, "neutralised": result.neutralised_at, "time": result.time, "success": result.success}
+
+
+def summary(missions: list[dict]) -> str:
+    """One table row's figures (means over missions and their targets)."""
+    seen = np.concatenate([m["seen"] for m in missions])
+    done = np.concatenate([m["neutralised"] for m in missions])
+    in_box = np.concatenate([m["in_box"] for m in missions])
+    entered = np.maximum(in_box - seen, 0.0)  # a target the box passed before any robot saw it: 0
+    late = np.count_nonzero(entered > LATE) if not np.all(np.isnan(in_box)) else None
+    after_last = np.mean([m["time"] - np.nanmax(m["seen"]) for m in missions])
+    box = "-" if late is None else f"{np.nanmean(entered):.1f} | {late} of {len(seen)}"
+    return (f"{100 * np.mean([m['success'] for m in missions]):.0f} | {np.mean([m['time'] for m in missions]):.1f} | "
+            f"{np.mean([np.nanmax(m['seen']) for m in missions]):.1f} | {after_last:.1f} | {np.nanmean(done - seen):.1f} | {box}")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", type=int, default=20, help="missions per row (seeds 0..N-1; default 20)")
+    p.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes (default: 3 6 15)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    args = p.parse_args()
+    if args.seeds < 1 or args.workers < 1 or min(args.robots) < 1:
+        p.error("--seeds, --workers and every --robots value must be >= 1")
+    rows = [(planner, n) for n in args.robots for planner in ("cadqn", "coalition")]
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = list(pool.map(one, [(planner, n, seed) for planner, n in rows for seed in range(args.seeds)]))
+    print("planner | robots | complete % | mean time s | last target first seen, s | time after it, s | "
+          "seen -> neutralised, s | seen -> in box, s | in box > 20 s after seen")
+    for i, (planner, n) in enumerate(rows):
+        print(f"{planner} | {n} | " + summary(results[i * args.seeds:(i + 1) * args.seeds]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
