@@ -17,8 +17,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # one thread a worker, before numpy loads its BLAS
 
-import argparse  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -26,6 +24,7 @@ import numpy as np  # noqa: E402
 from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission  # noqa: E402
 from cadqn_sb3.runtime.cadqn_planner import MATE_GOALS  # noqa: E402
 from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
+from mission_rows import row_options, run_rows  # noqa: E402
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0, safety=False)
 
@@ -45,20 +44,10 @@ def share(rows: list[dict], key: str) -> float:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=20, help="missions per row (seeds 0..N-1; default 20)")
-    p.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes (default: 3 6 15)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    args = p.parse_args()
-    if args.seeds < 1 or args.workers < 1 or min(args.robots) < 1:
-        p.error("--seeds, --workers and every --robots value must be >= 1")
+    args = row_options(__doc__.splitlines()[0])
     rows = [(mode, n) for n in args.robots for mode in MATE_GOALS]
-    jobs = [(mode, n, seed) for mode, n in rows for seed in range(args.seeds)]
-    with ProcessPoolExecutor(args.workers) as pool:
-        results = list(pool.map(one, jobs))
     print("mate goals | robots | missions | complete % | mean time s | close pairs / mission | goal signs agree % | same board %")
-    for i, (mode, n) in enumerate(rows):
-        rs = results[i * args.seeds:(i + 1) * args.seeds]
+    for (mode, n), rs in zip(rows, run_rows(one, rows, args.seeds, args.workers)):
         print(f"{mode} | {n} | {len(rs)} | {100 * np.mean([r['success'] for r in rs]):.0f} | {np.mean([r['time'] for r in rs]):.1f} | "
               f"{np.mean([r['close'] for r in rs]):.2f} | {share(rs, 'signs'):.1f} | {share(rs, 'boards'):.1f}")
     return 0

@@ -16,8 +16,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # one thread a worker, before numpy loads its BLAS
 
-import argparse  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -25,6 +23,7 @@ import numpy as np  # noqa: E402
 from cadqn_sb3.planners import USES_POLICIES, make_planner  # noqa: E402
 from cadqn_sb3.runtime import Mission, MissionConfig  # noqa: E402
 from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
+from mission_rows import row_options, run_rows  # noqa: E402
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 #: A target entering the box this long after its first sighting counts as ``late``, s.
@@ -67,20 +66,12 @@ def summary(missions: list[dict]) -> str:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=20, help="missions per row (seeds 0..N-1; default 20)")
-    p.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes (default: 3 6 15)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    args = p.parse_args()
-    if args.seeds < 1 or args.workers < 1 or min(args.robots) < 1:
-        p.error("--seeds, --workers and every --robots value must be >= 1")
+    args = row_options(__doc__.splitlines()[0])
     rows = [(planner, n) for n in args.robots for planner in ("cadqn", "coalition")]
-    with ProcessPoolExecutor(args.workers) as pool:
-        results = list(pool.map(one, [(planner, n, seed) for planner, n in rows for seed in range(args.seeds)]))
     print("planner | robots | complete % | mean time s | last target first seen, s | time after it, s | "
           "seen -> neutralised, s | seen -> in box, s | in box > 20 s after seen")
-    for i, (planner, n) in enumerate(rows):
-        print(f"{planner} | {n} | " + summary(results[i * args.seeds:(i + 1) * args.seeds]))
+    for (planner, n), missions in zip(rows, run_rows(one, rows, args.seeds, args.workers)):
+        print(f"{planner} | {n} | " + summary(missions))
     return 0
 
 
