@@ -6,7 +6,9 @@ on, shipped policies.
 
 A target seen outside the box comes in only when the swarm moves there (the pursuit of
 `runtime/search.py`, or a later pass of the sweep): ``late`` counts the targets that
-entered the box more than ``LATE`` s after their first sighting.
+entered the box more than ``LATE`` s after their first sighting. Of the time after the
+last target's first sighting, the decisions at which no live target lay inside the box
+(the swarm on its way to one) are counted apart from those with one (servicing).
 
     python benchmarks/pursuit_delays.py --seeds 20 --robots 3 6 15
 """
@@ -39,6 +41,7 @@ def one(args: tuple[str, int, int]) -> dict:
     mission.reset(seed)
     seen = np.full(cfg.n_targets, np.nan)
     in_box = np.full(cfg.n_targets, np.nan)
+    box_empty: list[float] = []
     while not mission.done:
         if mission.decision_due:
             obs = mission.observe()
@@ -47,9 +50,13 @@ def one(args: tuple[str, int, int]) -> dict:
             if planner in USES_POLICIES:
                 inside = (np.abs(mission.targets.positions - obs.hale) <= cfg.swarm_radius).all(axis=1)
                 in_box[np.isnan(in_box) & inside] = obs.time
+                if not np.count_nonzero(inside & mission.targets.live):
+                    box_empty.append(obs.time)
         mission.advance()
     result = mission.result()
-    return {"seen": seen, "in_box": in_box, "neutralised": result.neutralised_at, "time": result.time, "success": result.success}
+    # decisions after the last first sighting at which no live target lay inside the box
+    idle = cfg.decision_period * np.count_nonzero(np.array(box_empty) >= np.nanmax(seen))
+    return {"seen": seen, "in_box": in_box, "neutralised": result.neutralised_at, "time": result.time, "success": result.success, "box_empty": idle}
 
 
 def summary(missions: list[dict]) -> str:
@@ -61,14 +68,15 @@ def summary(missions: list[dict]) -> str:
     late = np.count_nonzero(entered > LATE) if not np.all(np.isnan(in_box)) else None
     after_last = np.mean([m["time"] - np.nanmax(m["seen"]) for m in missions])
     box = "-" if late is None else f"{np.nanmean(entered):.1f} | {late} of {len(seen)}"
+    empty = "-" if late is None else f"{np.mean([m['box_empty'] for m in missions]):.1f}"
     return (f"{100 * np.mean([m['success'] for m in missions]):.0f} | {np.mean([m['time'] for m in missions]):.1f} | "
-            f"{np.mean([np.nanmax(m['seen']) for m in missions]):.1f} | {after_last:.1f} | {np.nanmean(done - seen):.1f} | {box}")
+            f"{np.mean([np.nanmax(m['seen']) for m in missions]):.1f} | {after_last:.1f} | {empty} | {np.nanmean(done - seen):.1f} | {box}")
 
 
 def main() -> int:
     args = row_options(__doc__.splitlines()[0])
     rows = [(planner, n) for n in args.robots for planner in ("cadqn", "coalition")]
-    print("planner | robots | complete % | mean time s | last target first seen, s | time after it, s | "
+    print("planner | robots | complete % | mean time s | last target first seen, s | time after it, s | of it, no live target in the box, s | "
           "seen -> neutralised, s | seen -> in box, s | in box > 20 s after seen")
     for (planner, n), missions in zip(rows, run_rows(one, rows, args.seeds, args.workers)):
         print(f"{planner} | {n} | " + summary(missions))
