@@ -97,8 +97,9 @@ CLEARANCE_MARGIN = 1.5
 MATE_GOALS = ("inferred", "oracle")
 _STAY = 4
 #: The move mask at each node of a 2x2 conflict board (offsets from its origin), made
-#: once (each plan gets a copy).
+#: once (each plan gets a copy); and each as a list with the moves it allows.
 _BOARD_MASKS = {(x, y): move_mask((x, y), 2, 2) for x in (0, 1) for y in (0, 1)}
+_BOARD_MOVES = {corner: (mask.tolist(), mask.nonzero()[0].tolist()) for corner, mask in _BOARD_MASKS.items()}
 
 
 class CadqnPlanner:
@@ -181,7 +182,7 @@ class CadqnPlanner:
         goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
         sight = _Sight.of(obs, lattice, cfg.r_local)
         hale = obs.hale.tolist()
-        headings = {goal: search_heading(hale, goal) for goal in map(tuple, goals)}  # most robots share the sweep's
+        headings = {goal: search_heading(hale, goal) for goal in set(map(tuple, goals))}  # most robots share the sweep's
         box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         alive = obs.alive.nonzero()[0].tolist()
         self._own_goals: dict[int, tuple[int, int]] = {}
@@ -234,6 +235,7 @@ class CadqnPlanner:
         neighbours it presumes failed; ``box``: the live targets each robot remembers in
         the box; ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
         cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
+        right_of_way = cfg.right_of_way
         cell = lattice.shape.cell_list
         nodes = sight.robot_nodes([k] + sight.neighbours[k])
         if k not in nodes:
@@ -245,11 +247,12 @@ class CadqnPlanner:
             target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine])
         else:  # the lattice as it is
             need, target_node, positions, points = [], [], lattice.positions, lattice.position_list
-        on_target = {g for g in target_node if g >= 0}
+        on_target = {g for g in target_node if g >= 0} if targets else set()
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
         own = cells[k]
         nb_ids = ids[1:]
+        nb_cells = list(cells.values())[1:]  # (cells, like nodes, lists this robot first)
         node_of_target = dict(zip(targets, target_node))
 
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
@@ -285,41 +288,46 @@ class CadqnPlanner:
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
             robots this one senses that lie within ``r``'s local range)."""
-            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0]
+            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0] if targets else []
             local = sight.local[r]
             seen = [cells[q] for q in in_order if q != r and local[q] and not failed[q]]
             return identify(cells[r], goal_of(r), others, seen, exists)
 
         goal = goal_of(k)
-        nb_cells = [cells[i] for i in nb_ids]
         exists = lattice.shape.numbers.__contains__
         verdict = verdict_of(k)
-        board, mutual = [], []
+        board, mate_goals, mutual = [], [], []
         if verdict.conflict:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
-            state = _board_state((own, *(cells[r] for r in board)), (goal, *map(goal_of, board)), (ox, oy), (k, *board)).copy()
+            mate_goals = [goal_of(r) for r in board]
+            state = _board_state((own, *(cells[r] for r in board)), (goal, *mate_goals), (ox, oy), (k, *board)).copy()
             # the mates left to the policy ("mutual": only those it pictures on this board)
-            mutual = [r for r in board if cfg.right_of_way != "mutual" or ((v := verdict_of(r)).conflict and v.origin == verdict.origin)]
-            mask = _BOARD_MASKS[own[0] - ox, own[1] - oy].copy()
+            mutual = board if right_of_way != "mutual" else [r for r in board if (v := verdict_of(r)).conflict and v.origin == verdict.origin]
+            corner = own[0] - ox, own[1] - oy
+            mask = _BOARD_MASKS[corner].copy()
+            available, moves = _BOARD_MOVES[corner]
         else:
             state = conflict_free_state(own, goal)
             mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
-        steps = lattice.shape.step_list[nodes[k]]
-        destinations = [(positions[nodes[k]], False)] * N_ACTIONS
-        available = mask.tolist()
-        moves = [a for a, free in enumerate(available) if free]
+            available = mask.tolist()
+            moves = [a for a, free in enumerate(available) if free]
+        node = nodes[k]
+        steps = lattice.shape.step_list[node]
+        destinations = [(positions[node], False)] * N_ACTIONS
+        ends = {}  # the point each move but STAY ends at
         for a in moves:
             g = steps[a]
             if g >= 0:
                 destinations[a] = (positions[g], g in on_target)
-        yield_to = nb_ids if self.cfg.right_of_way == "all" else [r for r in nb_ids if r not in mutual]
-        ends = {a: points[steps[a] if steps[a] >= 0 else nodes[k]] for a in moves if a != _STAY}
+            if a != _STAY:
+                ends[a] = points[g if g >= 0 else node]
+        yield_to = nb_ids if right_of_way == "all" or not mutual else [r for r in nb_ids if r not in mutual]
         allowed = np.array(self._right_of_way(k, yield_to, nodes, sight, points, ends, available))
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
-            "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], goal_of(r)) for r in board},
-            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0],
+            "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], g) for r, g in zip(board, mate_goals)},
+            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0] if targets else [],
         }
 
     def _right_of_way(
@@ -331,12 +339,12 @@ class CadqnPlanner:
         ``points``: the node positions of this robot's (deformed) grid."""
         allowed = list(available)
         if nb_ids:
-            rank = self._ranks
+            rank, step_list, robots, nodes_at = self._ranks, sight.lattice.shape.step_list, sight.robots, sight.lattice.position_list
+            mine = rank[k]
             # higher priority: keep clear of every node it can step to
-            reach = {g for r in nb_ids if rank[r] < rank[k] for g in sight.lattice.shape.step_list[nodes[r]][:_STAY] if g >= 0}
-            nodes_at = sight.lattice.position_list
+            reach = {g for r in nb_ids if rank[r] < mine for g in step_list[nodes[r]][:_STAY] if g >= 0}
             # the reachable nodes first: they are what most often holds a move back
-            avoid = [points[g] for g in reach] + [sight.robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids]
+            avoid = [points[g] for g in reach] + [robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids]
             min_square = self.clearance**2
             for a, end in ends.items():
                 allowed[a] = _clear_of(end, avoid, min_square)
@@ -345,6 +353,7 @@ class CadqnPlanner:
     def _measure_agreement(self, plans: dict) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
         pairs = nodes = signs = boards = 0
+        own_signs = {k: _signs(p["goal"], p["own"]) for k, p in plans.items() if p is not None}  # each mate's, once
         for k, plan in plans.items():
             if plan is None or not plan["conflict"]:
                 continue
@@ -354,7 +363,7 @@ class CadqnPlanner:
                     continue
                 pairs += 1
                 nodes += cell_m == mate["own"]
-                signs += _signs(goal_m, cell_m) == _signs(mate["goal"], mate["own"])
+                signs += _signs(goal_m, cell_m) == own_signs[m]
                 boards += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
         self._agreement += (pairs, nodes, signs, boards)
 
@@ -364,8 +373,8 @@ class _Sight:
     """What every robot's plan of one decision shares, computed once for all robots:
     the lattice, the robots' positions (``robots[r]``, lists), each robot's distances to
     the nodes (``(N, G)``), the neighbours each senses (``neighbours[r]``, ids in order),
-    whom each robot's local sensor covers (``local[r][q]``) and each robot's nearest node
-    (``nearest[r]``)."""
+    whom each robot's local sensor covers (``local[r][q]``), each robot's nearest node
+    (``nearest[r]``) and whether no two robots are nearest one node (``distinct``)."""
 
     lattice: Lattice
     robots: list[list[float]]
@@ -373,14 +382,16 @@ class _Sight:
     neighbours: list[list[int]]
     local: list[list[bool]]
     nearest: list[int]
+    distinct: bool
 
     @classmethod
     def of(cls, obs: Observation, lattice: Lattice, r_local: float) -> "_Sight":
         dist = pairwise_distances(obs.robots, lattice.positions)
+        nearest = dist.argmin(axis=1).tolist()
         return cls(
             lattice, obs.robots.tolist(), dist, [[q for q, seen in enumerate(row) if seen] for row in obs.near.tolist()],
             (pairwise_hypot(obs.robots, obs.robots).T <= r_local).tolist(),  # [r][q]: |p_q - p_r|
-            dist.argmin(axis=1).tolist(),
+            nearest, len(set(nearest)) == len(nearest),
         )
 
     def robot_nodes(self, team: list[int]) -> dict[int, int]:
@@ -388,6 +399,8 @@ class _Sight:
         senses) in the planning robot's grid, by :func:`assign_by_distance`; a robot left
         without one is left out. If no two of the team are nearest one node, that rule
         gives each its nearest node."""
+        if self.distinct:  # (most decisions: every robot is on a node of its own)
+            return {r: self.nearest[r] for r in team}
         nearest = [self.nearest[r] for r in team]
         if len(set(nearest)) == len(team):
             return dict(zip(team, nearest))

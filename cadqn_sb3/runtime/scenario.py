@@ -33,10 +33,6 @@ class Scenario:
     blocked: set[Node] = field(default_factory=set)
 
 
-def _sign(v: int) -> int:
-    return (v > 0) - (v < 0)
-
-
 def _span(own: int, toward: int, width: int) -> range:
     """``width`` coordinates from ``own`` on, stepping toward ``toward``; the three
     around ``own`` where it is level."""
@@ -60,13 +56,12 @@ def board_toward(own: Node, robot: Node, goal: Node, exists: Callable[[Node], bo
     """Top-left node of the 2x2 board toward ``robot`` (see module doc), or None if no
     such board lies on the grid."""
     choices = []
-    for axis in (0, 1):
-        s = _sign(robot[axis] - own[axis])
-        if s:
-            choices.append((min(own[axis], own[axis] + s),))
-        else:
-            g = _sign(goal[axis] - own[axis]) or 1
-            choices.append((min(own[axis], own[axis] + g), min(own[axis], own[axis] - g)))
+    for axis in (0, 1):  # on each axis the lower of its own coordinate and the next one toward ...
+        o = own[axis]
+        if robot[axis] != o:  # ... the robot
+            choices.append((o if robot[axis] > o else o - 1,))
+        else:  # ... its goal (the higher one where level too), then the other side
+            choices.append((o, o - 1) if goal[axis] >= o else (o - 1, o))
     for ox in choices[0]:
         for oy in choices[1]:
             if exists((ox, oy)) and exists((ox, oy + 1)) and exists((ox + 1, oy)) and exists((ox + 1, oy + 1)):
@@ -105,7 +100,7 @@ def _conflict_board(own: Node, goal: Node, robots: Sequence[Node], candidates: l
     if not candidates:
         return None
     x0, y0 = own
-    _, nearest = min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])
+    nearest = candidates[0] if len(candidates) == 1 else min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])[1]
     origin = board_toward(own, robots[nearest], goal, exists)
     if origin is not None:
         ox, oy = origin

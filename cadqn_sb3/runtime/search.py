@@ -130,7 +130,8 @@ def step_along(own: tuple[int, int], heading: tuple[int, int], size: int | None)
     sx, sy = heading
     if size is None:
         return own[0] + 2 * sx, own[1] + 2 * sy
-    return min(max(own[0] + 2 * sx, 0), size - 1), min(max(own[1] + 2 * sy, 0), size - 1)
+    x, y, last = own[0] + 2 * sx, own[1] + 2 * sy, size - 1  # min(max(v, 0), last), without the calls:
+    return 0 if x < 0 else last if x > last else x, 0 if y < 0 else last if y > last else y
 
 
 def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, int]) -> tuple[int, int]:
@@ -174,6 +175,10 @@ class SearchGoals:
         goals = self.sweep.goal(hale, time)[None, :].repeat(len(pending), axis=0)
         overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
         self.deferred_until[overdue] = time + DEFER_TIME
+        if not np.count_nonzero(pending):  # (most decisions) the sweep's goal for every robot
+            self.pursue_start[self.pursuing >= 0] = time
+            self.pursuing = np.full(len(pending), -1)
+            return goals
         distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
         wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
         pursue = wanted.any(axis=1)
