@@ -47,13 +47,16 @@ class Hale:
         x, y = self.position.tolist()
         cx, cy = (np.add.reduce(team, axis=0) / len(team)).tolist()  # team.mean(axis=0), without its wrapper
         vx, vy = self.gain * (cx - x), self.gain * (cy - y)
-        speed = float(np.hypot(vx, vy))
-        if speed > self.v_max:
-            scale = self.v_max / speed
-            vx, vy = vx * scale, vy * scale
+        # the speed only near the cap: well below it the squares decide, whatever the
+        # rounding (a relative 1e-9 is far beyond it), and np.hypot on floats is slow
+        if vx * vx + vy * vy >= self.v_max * self.v_max * (1 - 1e-9):
+            speed = float(np.hypot(vx, vy))
+            if speed > self.v_max:
+                scale = self.v_max / speed
+                vx, vy = vx * scale, vy * scale
         new = [x + vx * dt, y + vy * dt]
         if tether is not None:
-            xs, ys = team[:, 0].tolist(), team[:, 1].tolist()
+            xs, ys = team.T.tolist()
             lo, hi = [max(xs) - tether, max(ys) - tether], [min(xs) + tether, min(ys) + tether]
             new = [_clip(v, a, b) if a <= b else v for v, a, b in zip(new, lo, hi)]
         nx, ny = self._bounded(*new)

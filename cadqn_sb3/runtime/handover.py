@@ -59,7 +59,7 @@ class Handover:
         gap = pairwise_hypot(goals, positions)
         gap[np.arange(len(w)), w] = np.inf  # a robot never holds its own move
         leaving = (gap > LEAVING_RADIUS) & (gap >= self._gap[w] + self.recede)
-        clear = ((gap > HANDOVER_RADIUS) | leaving).all(axis=1)
+        clear = np.logical_and.reduce((gap > HANDOVER_RADIUS) | leaving, axis=1)  # .all(axis=1), without its wrapper
         self._gap[w] = gap
         self.waiting[w[clear]] = False
         held = w[~clear]

@@ -234,10 +234,10 @@ class Mission:
         goals = self._goal[w] + np.where(self._relative[w, None], self.hale.position, 0.0)
         held = self.handover.held(goals, self.robots.position)
         if held.size:
-            self._t0[held] = self.time
-            self._t1[held] = np.maximum(self._t1[held], self.time + CATCH_UP * self._span[held])
-            self._span[held] = self._t1[held] - self._t0[held]
-            self._pace[held] = self._travel[held] / self._span[held, None]
+            t1 = np.maximum(self._t1[held], self.time + CATCH_UP * self._span[held])
+            span = t1 - self.time  # the new t1 - t0
+            self._t0[held], self._t1[held], self._span[held] = self.time, t1, span
+            self._pace[held] = self._travel[held] / span[:, None]
 
     def _region(self) -> tuple[np.ndarray, np.ndarray]:
         """``(2,)`` lower and upper corners every robot's reference must stay within."""

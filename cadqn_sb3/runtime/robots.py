@@ -121,12 +121,15 @@ def fence(state: RobotStates, speed: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     Stored in ``state.speed``."""
     step = speed[:, None] * dt * state.direction
     nxt = state.position + step
-    # the largest share of the step that stays inside (or gets no further out) on each axis
-    out_lo = (nxt < lo) & (step < 0)
-    out_hi = (nxt > hi) & (step > 0)
-    if not np.count_nonzero(out_lo | out_hi):
+    # the steps that end beyond an edge and head outward (most steps end inside: none)
+    out_lo, out_hi = nxt < lo, nxt > hi
+    if np.count_nonzero(out_lo) or np.count_nonzero(out_hi):
+        out_lo &= step < 0
+        out_hi &= step > 0
+    if not (np.count_nonzero(out_lo) or np.count_nonzero(out_hi)):
         state.speed = speed.copy()  # the whole step (share 1 on every axis)
         return state.speed
+    # the largest share of the step that stays inside (or gets no further out) on each axis
     share = np.ones_like(step)
     with np.errstate(divide="ignore", invalid="ignore"):
         share = np.where(out_lo, np.clip((lo - state.position) / step, 0.0, 1.0), share)

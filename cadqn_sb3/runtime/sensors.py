@@ -30,6 +30,14 @@ def pairwise_hypot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.hypot(*_gaps(a, b))
 
 
+def none_within(a: np.ndarray, b: np.ndarray, radius: float) -> bool:
+    """Whether every :func:`pairwise_hypot` distance exceeds ``radius``, for certain: the
+    squared gaps all exceed ``radius**2`` by a relative 1e-9, far beyond their rounding
+    error and hypot's (a screen cheaper than the distances; False may be a near miss)."""
+    dx, dy = _gaps(a, b)
+    return not np.count_nonzero(dx * dx + dy * dy <= radius * radius * (1 + 1e-9))
+
+
 def _gaps(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``a[i] - b[j]`` as its x and y parts, each ``(len(a), len(b))``."""
     return a[:, 0, None] - b[None, :, 0], a[:, 1, None] - b[None, :, 1]
@@ -88,8 +96,8 @@ class StillnessTracker:
 
     def update(self, time: float, positions: np.ndarray, visible: np.ndarray) -> None:
         """Record a reading of ``positions`` by the observers where ``visible (obs, N)``."""
-        dx, dy = self.anchor[..., 0] - positions[:, 0], self.anchor[..., 1] - positions[:, 1]
-        moved = visible & (dx**2 + dy**2 > self.tolerance**2)
+        gap = self.anchor - positions
+        moved = visible & (gap[..., 0] ** 2 + gap[..., 1] ** 2 > self.tolerance**2)
         np.copyto(self.anchor, positions, where=moved[..., None])
         self.moved_at[moved] = time
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cadqn_sb3.runtime.sensors import pairwise_hypot
+from cadqn_sb3.runtime.sensors import none_within, pairwise_hypot
 
 LAYOUTS = ("uniform", "clustered")
 #: The paper's cluster count range (Sec. III-B: a random 1 <= m <= 5 each mission).
@@ -122,7 +122,10 @@ class Targets:
         live = (self.need > 0).nonzero()[0]
         if live.size == 0:
             return []
-        dist = pairwise_hypot(self.positions[live], robots)
+        targets = self.positions[live]
+        if none_within(targets, robots, radius):  # most steps: no robot near a live target
+            return []
+        dist = pairwise_hypot(targets, robots)
         within = dist <= radius
         if not np.count_nonzero(within):
             return []
