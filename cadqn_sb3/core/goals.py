@@ -40,15 +40,16 @@ def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.
     numbers, ``ids``: ints), for a caller with a few robots at hand: a new list of the
     targets, each one replaced a board node ``(x, y)`` of ints."""
     ox, oy = origin
-    goals = [(int(_clip(x, ox)), int(_clip(y, oy))) for x, y in targets]
+    x1, y1 = ox + 1, oy + 1
+    goals = [(int(min(max(x, ox), x1)), int(min(max(y, oy), y1))) for x, y in targets]  # each clipped onto the board (as np.clip)
     out = list(targets)
     if len(set(goals)) == len(goals):
         return out
     taken = {g for g in goals if goals.count(g) == 1}
     # the robots sharing a goal node, nearest it first (L1, then the lower id)
-    shared = sorted((abs(g[0] - int(p[0])) + abs(g[1] - int(p[1])), int(i), r) for r, (g, p, i) in enumerate(zip(goals, positions, ids)) if goals.count(g) > 1)
+    shared = sorted([(abs(g[0] - int(p[0])) + abs(g[1] - int(p[1])), int(i), r) for r, (g, p, i) in enumerate(zip(goals, positions, ids)) if g not in taken])
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
-    for *_, r in shared:
+    for _, _, r in shared:
         goal = goals[r]
         if goal in taken:  # the free node nearest its target, then nearest the robot, then first clockwise
             (tx, ty), (px, py) = targets[r], positions[r]
@@ -61,11 +62,6 @@ def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.
 
 #: The board's nodes as offsets from its origin, clockwise, as plain ints.
 _CLOCKWISE = CLOCKWISE.tolist()
-
-
-def _clip(v: float, low: int) -> float:
-    """``v`` clipped onto the board's ``[low, low + 1]`` (as ``np.clip``)."""
-    return min(max(v, low), low + 1)
 
 
 @lru_cache(maxsize=4096)

@@ -240,13 +240,12 @@ class CadqnPlanner:
         nodes = sight.robot_nodes([k] + sight.neighbours[k])
         if k not in nodes:
             return None
-        mine = box.span[k]
-        targets = box.targets[mine].tolist()
+        mine, targets = box.span[k], box.ids[k]
         if targets:
             target_xy, need = box.xy[mine], box.need[mine].tolist()
             target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine])
         else:  # the lattice as it is
-            need, target_node, positions, points = [], [], lattice.positions, lattice.position_list
+            need, target_node, positions, points = [], [], sight.node_rows, lattice.position_list
         on_target = {g for g in target_node if g >= 0} if targets else set()
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
@@ -270,17 +269,18 @@ class CadqnPlanner:
             return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets.index(j)]).T)))]
 
         goals: dict[int, tuple[int, int]] = {}
+        own_goals, spread, size = self._own_goals, cfg.search == "spread", cfg.grid_size
 
         def goal_of(r: int) -> tuple[int, int]:
             if r not in goals:
-                if r != k and r in self._own_goals:  # the "oracle" diagnostic
-                    goals[r] = self._own_goals[r]
+                if r != k and r in own_goals:  # the "oracle" diagnostic
+                    goals[r] = own_goals[r]
                 elif r in choice:
                     goals[r] = target_cell(choice[r])
-                elif cfg.search == "spread" and r == k:
+                elif spread and r == k:
                     goals[r] = spread_node(lattice.cells, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
                 else:
-                    goals[r] = cells[r] if heading is None else step_along(cells[r], heading, cfg.grid_size)
+                    goals[r] = cells[r] if heading is None else step_along(cells[r], heading, size)
             return goals[r]
 
         in_order = sorted(ids)
@@ -301,7 +301,7 @@ class CadqnPlanner:
             ox, oy = verdict.origin
             board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
             mate_goals = [goal_of(r) for r in board]
-            state = _board_state((own, *(cells[r] for r in board)), (goal, *mate_goals), (ox, oy), (k, *board)).copy()
+            state = _board_state((own, *[cells[r] for r in board]), (goal, *mate_goals), (ox, oy), (k, *board)).copy()
             # the mates left to the policy ("mutual": only those it pictures on this board)
             mutual = board if right_of_way != "mutual" else [r for r in board if (v := verdict_of(r)).conflict and v.origin == verdict.origin]
             corner = own[0] - ox, own[1] - oy
@@ -374,7 +374,8 @@ class _Sight:
     the lattice, the robots' positions (``robots[r]``, lists), each robot's distances to
     the nodes (``(N, G)``), the neighbours each senses (``neighbours[r]``, ids in order),
     whom each robot's local sensor covers (``local[r][q]``), each robot's nearest node
-    (``nearest[r]``) and whether no two robots are nearest one node (``distinct``)."""
+    (``nearest[r]``), whether no two robots are nearest one node (``distinct``) and the
+    lattice's node positions as a list of rows (``node_rows``: views, made once)."""
 
     lattice: Lattice
     robots: list[list[float]]
@@ -383,15 +384,18 @@ class _Sight:
     local: list[list[bool]]
     nearest: list[int]
     distinct: bool
+    node_rows: list[np.ndarray]
 
     @classmethod
     def of(cls, obs: Observation, lattice: Lattice, r_local: float) -> "_Sight":
         dist = pairwise_distances(obs.robots, lattice.positions)
         nearest = dist.argmin(axis=1).tolist()
+        who, seen = obs.near.nonzero()
+        seen = seen.tolist()
         return cls(
-            lattice, obs.robots.tolist(), dist, [[q for q, seen in enumerate(row) if seen] for row in obs.near.tolist()],
+            lattice, obs.robots.tolist(), dist, [seen[s] for s in _row_spans(who, len(obs.robots))],
             (pairwise_hypot(obs.robots, obs.robots).T <= r_local).tolist(),  # [r][q]: |p_q - p_r|
-            nearest, len(set(nearest)) == len(nearest),
+            nearest, len(set(nearest)) == len(nearest), list(lattice.positions),
         )
 
     def robot_nodes(self, team: list[int]) -> dict[int, int]:
@@ -413,7 +417,7 @@ class _Box:
     """The live targets each robot remembers inside the swarm box at one decision, and
     what its allocation reads of them, computed once for all robots: the (robot,
     target) pairs by robot, robot ``k``'s at ``span[k]`` (a slice), with the targets' ids
-    (``targets``), remembered positions (``xy``), distances to the lattice's nodes
+    (``targets``; robot ``k``'s as a list, ``ids[k]``), remembered positions (``xy``), distances to the lattice's nodes
     (``node_dist``, as :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them)
     and remembered need (``need``); every robot's distance to each (``robot_dist``,
     ``(N, K)``), the (target, robot) pairs the holder leaves out of its allocation
@@ -423,6 +427,7 @@ class _Box:
 
     span: list[slice]
     targets: np.ndarray
+    ids: list[list[int]]
     xy: np.ndarray
     node_dist: np.ndarray
     need: np.ndarray
@@ -436,14 +441,19 @@ class _Box:
         inside the box. (Each robot's allocation changes only its own memory, after it
         has read it, so reading every robot's at once reads what each would.)"""
         holder, targets = in_box.nonzero()
-        rows = holder.searchsorted(np.arange(len(obs.robots) + 1)).tolist()
+        span, ids = _row_spans(holder, len(obs.robots)), targets.tolist()
         xy = mem.position[holder, targets]
         barred = mem.visited[holder, targets] | (capacity[holder, kinds[targets]] <= 0) | (mem.gave_up_until[holder, targets] > obs.time)
         return cls(
-            [slice(a, b) for a, b in pairwise(rows)], targets, xy, pairwise_distances(xy, sight.lattice.positions),
+            span, targets, [ids[s] for s in span], xy, pairwise_distances(xy, sight.lattice.positions),
             mem.need[holder, targets], pairwise_hypot(obs.robots, xy),
             mem.excluded((holder, targets), obs.time), barred,
         )
+
+
+def _row_spans(rows: np.ndarray, n: int) -> list[slice]:
+    """For the row indices of a ``nonzero()`` of ``n`` rows (sorted), each row's slice of them."""
+    return [slice(a, b) for a, b in pairwise(rows.searchsorted(np.arange(n + 1)).tolist())]
 
 
 def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, node_dist: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:

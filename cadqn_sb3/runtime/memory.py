@@ -78,7 +78,7 @@ class Beliefs:
         """
         seen = readings.seen & active[:, None]
         dropped = seen & self.known & (need[None, :] < self.need) & ~self.visited
-        for k, j in np.argwhere(dropped).tolist():
+        for k, j in zip(*(i.tolist() for i in dropped.nonzero())):  # np.argwhere, without its wrapper
             watchers = near[k].nonzero()[0]
             if watchers.size:
                 d = np.hypot(*(robots[watchers] - readings.position[k, j]).T)
