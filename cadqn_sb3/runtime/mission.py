@@ -166,8 +166,8 @@ class Mission:
         goal, relative, arrive = (np.asarray(a) for a in (commands.goal, commands.relative, commands.arrive))
         if goal.shape != (n, 2) or relative.shape != (n,) or arrive.shape != (n,) or not np.all(np.isfinite(goal)):
             raise ValueError(f"commands must be goal (N, 2) finite, relative (N,), arrive (N,) for N = {n} robots")
-        self._goal = goal.astype(float).copy()
-        self._relative = relative.astype(bool).copy()
+        self._goal = goal.astype(float)  # (astype copies)
+        self._relative = relative.astype(bool)
         self._start = self.robots.position - np.where(self._relative[:, None], self.hale.position, 0.0)
         self._t0 = np.full(n, self.time)
         self._t1 = np.maximum(arrive.astype(float), self.time + self.config.dt)
@@ -185,7 +185,7 @@ class Mission:
         self._check_running()
         cfg, robots = self.config, self.robots
         lo, hi = self._region()
-        if self.handover.waiting.any():
+        if np.count_nonzero(self.handover.waiting):
             self._hold_handovers()
         velocity = self._velocity_commands(lo, hi)
         psi_d, command = command_heading(robots, velocity)
@@ -284,11 +284,11 @@ class Mission:
         self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
         d2 = np.where(self._operational_pairs(), self._pairs[2], np.inf)
         if self._n_alive > 1:
-            closest = float(d2.min())
+            closest = float(np.minimum.reduce(d2, axis=None))  # d2.min(), without its wrapper
             if closest < self._closest:  # sqrt is monotone: the squares decide
                 self._closest, self.min_separation = closest, float(np.sqrt(closest))
         now = d2 < self.config.safety_distance**2
-        onset = now & ~self._close
+        onset = now > self._close  # now & ~close
         if np.count_nonzero(onset):
             per_robot = onset.sum(axis=1)
             self.collisions += int(per_robot.sum()) // 2  # onset is symmetric

@@ -87,7 +87,7 @@ def pi_velocity(state: RobotStates, reference: np.ndarray, feed: np.ndarray, lim
     free = np.hypot(u[:, 0], u[:, 1]) < limits.v_max
     if np.count_nonzero(free) == len(free):  # every integral grows: the command is u
         state.integral = grown
-        return u * state.alive[:, None]
+        return u if np.count_nonzero(state.alive) == len(u) else u * state.alive[:, None]  # (u * 1.0 is u)
     state.integral = np.where(free[:, None], grown, state.integral)
     return (feed + (p + limits.ki * state.integral) / limits.dt) * state.alive[:, None]
 
