@@ -26,15 +26,16 @@ def allocate(cost: np.ndarray, need: np.ndarray, forbidden: np.ndarray | None = 
     """
     cost = np.asarray(cost, dtype=float)
     r, t = cost.shape
-    out = np.full(r, -1, dtype=np.int64)
     need = np.minimum(np.asarray(need, dtype=np.int64), r)  # more copies than robots never help
-    slots = np.arange(t).repeat(need)
-    if r == 0 or slots.size == 0:
-        return out
-    c = cost[:, slots]
-    if forbidden is not None:
-        c = np.where(np.asarray(forbidden)[:, slots], FORBIDDEN, c)
-    rows, cols = linear_sum_assignment(c)
-    ok = c[rows, cols] < FORBIDDEN
-    out[rows[ok]] = slots[cols[ok]]
-    return out
+    slots = np.arange(t).repeat(need).tolist()  # the target of each copy
+    out = [-1] * r  # (the problem is small: plain lists cost less than numpy calls)
+    if r and slots:
+        once = slots == list(range(t))  # every target once: the matrices as they are
+        c = cost if once else cost[:, slots]
+        if forbidden is not None:
+            forbidden = np.asarray(forbidden)
+            c = np.where(forbidden if once else forbidden[:, slots], FORBIDDEN, c)
+        for row, col in zip(*(a.tolist() for a in linear_sum_assignment(c))):
+            if c[row, col] < FORBIDDEN:
+                out[row] = slots[col]
+    return np.array(out, dtype=np.int64)

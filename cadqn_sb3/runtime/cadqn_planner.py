@@ -474,7 +474,16 @@ def _board_state(cells: tuple, goals: tuple, origin: tuple[int, int], ids: tuple
     ``origin``, heading for ``goals`` made distinct (:func:`~cadqn_sb3.core.distinct_goals`),
     remembered: boards recur from decision to decision (shared: a plan takes a copy)."""
     distinct = distinct_goals(cells, goals, origin, ids)
-    return conflict_state_of(0, cells, [_signs(t, p) for p, t in zip(cells, distinct)], origin)
+    ox, oy = origin
+    return _state_on_board(tuple([(x - ox, y - oy) for x, y in cells]), tuple([_signs(t, p) for p, t in zip(cells, distinct)]))
+
+
+@lru_cache(maxsize=4096)
+def _state_on_board(offsets: tuple, signs: tuple) -> np.ndarray:
+    """The conflict state of the first of the robots at ``offsets`` from the board's
+    origin whose goals lie in the directions ``signs``, remembered: the state depends on
+    nothing else, and these few numbers recur far more often than whole boards."""
+    return conflict_state_of(0, offsets, signs)
 
 
 def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -> bool:

@@ -203,7 +203,10 @@ def deformed_positions(lattice: Lattice, objects: np.ndarray, node_of: np.ndarra
     (clipped to the allowed region)."""
     pos = lattice.positions.copy()
     has = node_of >= 0
-    pos[node_of[has]] = objects[has].clip(lattice.lo, lattice.hi)
+    if np.count_nonzero(has) == len(has):  # (most often: every object has a node)
+        pos[node_of] = objects.clip(lattice.lo, lattice.hi)
+    else:
+        pos[node_of[has]] = objects[has].clip(lattice.lo, lattice.hi)
     return pos
 
 
