@@ -45,7 +45,8 @@ class Hale:
             return
         team = robots if count == len(robots) else robots[operational]
         x, y = self.position.tolist()
-        cx, cy = (np.add.reduce(team, axis=0) / len(team)).tolist()  # team.mean(axis=0), without its wrapper
+        sx, sy = np.add.reduce(team, axis=0).tolist()  # team.mean(axis=0), without its wrapper
+        cx, cy = sx / len(team), sy / len(team)
         vx, vy = self.gain * (cx - x), self.gain * (cy - y)
         # the speed only near the cap: well below it the squares decide, whatever the
         # rounding (a relative 1e-9 is far beyond it), and np.hypot on floats is slow
