@@ -157,9 +157,13 @@ class SafetyLayer:
         allows = np.divide(np.maximum(g.room, 0.0), toward * self.dt, out=np.full(toward.shape, np.inf), where=g.near & (toward > 0))
         cap = np.minimum.reduce(allows, axis=1)
         slow = cap < speed
+        slowed = int(np.count_nonzero(slow))
         capped = speed.copy()
-        capped[slow] = cap[slow]
-        self.slowdowns += int(np.count_nonzero(slow))
-        slow[deflected] = True  # now: the robot-steps changed either way
-        self.interventions += int(np.count_nonzero(slow))
+        if slowed:  # (most steps slow no robot, and deflect none)
+            capped[slow] = cap[slow]
+        self.slowdowns += slowed
+        if deflected.size:
+            slow[deflected] = True  # now: the robot-steps changed either way
+            slowed = int(np.count_nonzero(slow))
+        self.interventions += slowed
         return capped
