@@ -417,10 +417,10 @@ class _Box:
     """The live targets each robot remembers inside the swarm box at one decision, and
     what its allocation reads of them, computed once for all robots: the (robot,
     target) pairs by robot, robot ``k``'s at ``span[k]`` (a slice), with the targets' ids
-    (``targets``; robot ``k``'s as a list, ``ids[k]``), remembered positions (``xy``), distances to the lattice's nodes
-    (``node_dist``, as :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them)
-    and remembered need (``need``); every robot's distance to each (``robot_dist``,
-    ``(N, K)``), the (target, robot) pairs the holder leaves out of its allocation
+    (``targets``; robot ``k``'s as a list, ``ids[k]``), remembered positions (``xy``),
+    distances to the lattice's nodes (``node_dist``, as
+    :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them) and remembered need
+    (``need``); every robot's distance to each (``robot_dist``, ``(N, K)``), the (target, robot) pairs the holder leaves out of its allocation
     (``excluded``, ``(K, N)``: :meth:`~cadqn_sb3.runtime.memory.Beliefs.excluded`) and
     whether it may not take the target itself (``barred``: visited, out of its resource
     or given up)."""
