@@ -29,16 +29,12 @@ from dataclasses import replace  # noqa: E402
 
 from cadqn_sb3.planners import make_planner  # noqa: E402
 from cadqn_sb3.runtime import Mission, MissionConfig  # noqa: E402
+from cadqn_sb3.runtime.cadqn_planner import board_pairs, goal_signs  # noqa: E402
 from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
 from mission_rows import row_options, run_rows  # noqa: E402
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 CLASSES = ("allocation", "same target", "search, pursuits differ", "search, same goal")
-
-
-def signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:
-    """The signs of ``goal - node`` (what the conflict state reads of a goal)."""
-    return tuple((g > x) - (g < x) for g, x in zip(goal, node))
 
 
 def given(waiting: dict, mate: int) -> int:
@@ -63,26 +59,21 @@ def one(args: tuple[str, int, int]) -> Counter:
             # is an earlier decision's (the robot had no target in the box to allocate)
             waiting = [now if now is not old else {} for now, old in zip(planner.beliefs.waiting, before)]
             pursuing = planner.search.pursuing.tolist()
-            for k, plan in plans.items():
-                if plan is None or not plan["conflict"]:
+            for k, plan, m, mate in board_pairs(plans):
+                cell, goal = plan["board"][m]
+                counts["pairs"] += 1
+                if goal_signs(goal, cell) == goal_signs(mate["goal"], mate["own"]):
+                    counts["agree"] += 1
                     continue
-                for m, (cell, goal) in plan["board"].items():
-                    mate = plans.get(m)
-                    if mate is None:
-                        continue
-                    counts["pairs"] += 1
-                    if signs(goal, cell) == signs(mate["goal"], mate["own"]):
-                        counts["agree"] += 1
-                        continue
-                    mine, theirs = given(waiting[k], m), given(waiting[m], m)
-                    if mine != theirs:
-                        counts["allocation"] += 1
-                    elif mine >= 0:
-                        counts["same target"] += 1
-                    elif pursuing[k] != pursuing[m]:
-                        counts["search, pursuits differ"] += 1
-                    else:
-                        counts["search, same goal"] += 1
+                mine, theirs = given(waiting[k], m), given(waiting[m], m)
+                if mine != theirs:
+                    counts["allocation"] += 1
+                elif mine >= 0:
+                    counts["same target"] += 1
+                elif pursuing[k] != pursuing[m]:
+                    counts["search, pursuits differ"] += 1
+                else:
+                    counts["search, same goal"] += 1
         mission.advance()
     return counts
 

@@ -30,4 +30,3 @@ def test_given_reads_the_target_an_allocation_gives_a_robot():
     waiting = {(4, 0): 1.0, (7, 2): 3.5}
     assert bench.given(waiting, 2) == 7
     assert bench.given(waiting, 1) == -1
-    assert bench.signs((3, 1), (1, 1)) == (1, 0)

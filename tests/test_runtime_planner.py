@@ -149,3 +149,17 @@ def test_the_goal_oracle_makes_every_board_pairs_goal_signs_agree():
 def test_an_unknown_mate_goal_model_is_refused():
     with pytest.raises(ValueError, match="mate_goals must be one of"):
         CadqnPlanner(None, mate_goals="telepathy")
+
+
+def test_board_pairs_lists_each_robot_and_planned_board_mate():
+    from cadqn_sb3.runtime.cadqn_planner import board_pairs, goal_signs
+
+    plans = {
+        0: {"conflict": True, "board": {1: ((1, 1), (2, 1)), 2: ((0, 1), (0, 0))}},
+        1: {"conflict": True, "board": {0: ((0, 0), (1, 0))}},
+        2: None,  # no node left: never a pair
+        3: {"conflict": False, "board": {}},
+    }
+    assert [(k, m) for k, _, m, _ in board_pairs(plans)] == [(0, 1), (1, 0)]
+    assert all(mate is plans[m] for _, _, m, mate in board_pairs(plans))
+    assert goal_signs((3, 1), (1, 1)) == (1, 0) and goal_signs((0, 0), (1, 2)) == (-1, -1)

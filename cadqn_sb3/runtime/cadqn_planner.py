@@ -52,7 +52,7 @@ need it): the target its own allocation gave that neighbour, else the same searc
 it takes itself (the swarm searches together).
 """
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 from itertools import pairwise
@@ -353,18 +353,13 @@ class CadqnPlanner:
     def _measure_agreement(self, plans: dict) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
         pairs = nodes = signs = boards = 0
-        own_signs = {k: _signs(p["goal"], p["own"]) for k, p in plans.items() if p is not None}  # each mate's, once
-        for k, plan in plans.items():
-            if plan is None or not plan["conflict"]:
-                continue
-            for m, (cell_m, goal_m) in plan["board"].items():
-                mate = plans.get(m)
-                if mate is None:
-                    continue
-                pairs += 1
-                nodes += cell_m == mate["own"]
-                signs += _signs(goal_m, cell_m) == own_signs[m]
-                boards += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
+        own_signs = {k: goal_signs(p["goal"], p["own"]) for k, p in plans.items() if p is not None}  # each mate's, once
+        for k, plan, m, mate in board_pairs(plans):
+            cell_m, goal_m = plan["board"][m]
+            pairs += 1
+            nodes += cell_m == mate["own"]
+            signs += goal_signs(goal_m, cell_m) == own_signs[m]
+            boards += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
         self._agreement += (pairs, nodes, signs, boards)
 
 
@@ -475,7 +470,7 @@ def _board_state(cells: tuple, goals: tuple, origin: tuple[int, int], ids: tuple
     remembered: boards recur from decision to decision (shared: a plan takes a copy)."""
     distinct = distinct_goals(cells, goals, origin, ids)
     ox, oy = origin
-    return _state_on_board(tuple([(x - ox, y - oy) for x, y in cells]), tuple([_signs(t, p) for p, t in zip(cells, distinct)]))
+    return _state_on_board(tuple([(x - ox, y - oy) for x, y in cells]), tuple([goal_signs(t, p) for p, t in zip(cells, distinct)]))
 
 
 @lru_cache(maxsize=4096)
@@ -497,8 +492,21 @@ def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -
     return True
 
 
-def _signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:
-    """The signs of ``goal - node``."""
+def board_pairs(plans: dict[int, dict | None]) -> Iterator[tuple[int, dict, int, dict]]:
+    """Every (robot, board mate) pair of one decision's ``plans`` in which both made a
+    plan: ``(k, k's plan, mate, the mate's plan)``, the robot's conflict board holding the
+    mate (``plan["board"][mate]``: the mate's cell and goal as the robot pictures them)."""
+    for k, plan in plans.items():
+        if plan is None or not plan["conflict"]:
+            continue
+        for m in plan["board"]:
+            mate = plans.get(m)
+            if mate is not None:
+                yield k, plan, m, mate
+
+
+def goal_signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:
+    """The signs of ``goal - node`` (what the conflict state reads of a goal)."""
     (gx, gy), (x, y) = goal, node
     return (gx > x) - (gx < x), (gy > y) - (gy < y)
 
