@@ -185,11 +185,14 @@ class CadqnPlanner:
         headings = {goal: search_heading(hale, goal) for goal in set(map(tuple, goals))}  # most robots share the sweep's
         box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         alive = obs.alive.nonzero()[0].tolist()
+
+        def plan_each() -> dict[int, dict | None]:
+            return {k: self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])]) for k in alive}
+
         self._own_goals: dict[int, tuple[int, int]] = {}
         if self.mate_goals == "oracle":  # a first pass for every robot's own goal
-            first = {k: self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])]) for k in alive}
-            self._own_goals = {k: p["goal"] for k, p in first.items() if p is not None}
-        plans = {k: self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])]) for k in alive}
+            self._own_goals = {k: p["goal"] for k, p in plan_each().items() if p is not None}
+        plans = plan_each()
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
@@ -246,7 +249,7 @@ class CadqnPlanner:
             target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine])
         else:  # the lattice as it is
             need, target_node, positions, points = [], [], sight.node_rows, lattice.position_list
-        on_target = {g for g in target_node if g >= 0} if targets else set()
+        on_target = {g for g in target_node if g >= 0}
         ids = list(nodes)
         cells = {r: cell[g] for r, g in nodes.items()}
         own = cells[k]
@@ -288,7 +291,7 @@ class CadqnPlanner:
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
             robots this one senses that lie within ``r``'s local range)."""
-            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0] if targets else []
+            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0]
             local = sight.local[r]
             seen = [cells[q] for q in in_order if q != r and local[q] and not failed[q]]
             return identify(cells[r], goal_of(r), others, seen, exists)
@@ -327,7 +330,7 @@ class CadqnPlanner:
         return {
             "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
             "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], g) for r, g in zip(board, mate_goals)},
-            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0] if targets else [],
+            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0],
         }
 
     def _right_of_way(

@@ -14,6 +14,8 @@ take the centroid, at most at the search pace.
 
 import numpy as np
 
+from cadqn_sb3.runtime.sensors import SCREEN_MARGIN
+
 #: Approach rate toward the centroid, 1/s.
 HALE_GAIN = 2.0
 
@@ -49,8 +51,8 @@ class Hale:
         cx, cy = sx / len(team), sy / len(team)
         vx, vy = self.gain * (cx - x), self.gain * (cy - y)
         # the speed only near the cap: well below it the squares decide, whatever the
-        # rounding (a relative 1e-9 is far beyond it), and np.hypot on floats is slow
-        if vx * vx + vy * vy >= self.v_max * self.v_max * (1 - 1e-9):
+        # rounding (SCREEN_MARGIN is far beyond it), and np.hypot on floats is slow
+        if vx * vx + vy * vy >= self.v_max * self.v_max * (1 - SCREEN_MARGIN):
             speed = float(np.hypot(vx, vy))
             if speed > self.v_max:
                 scale = self.v_max / speed

@@ -175,15 +175,14 @@ class SearchGoals:
         goals = self.sweep.goal(hale, time)[None, :].repeat(len(pending), axis=0)
         overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
         self.deferred_until[overdue] = time + DEFER_TIME
-        if not np.count_nonzero(pending):  # (most decisions) the sweep's goal for every robot
-            self.pursue_start[self.pursuing >= 0] = time
-            self.pursuing = np.full(len(pending), -1)
-            return goals
-        distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
-        wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
-        pursue = wanted.any(axis=1)
-        chosen = np.where(pursue, np.where(wanted, distance, np.inf).argmin(axis=1), -1)
-        goals[pursue] = positions[pursue, chosen[pursue]]
+        if np.count_nonzero(pending):
+            distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
+            wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
+            pursue = wanted.any(axis=1)
+            chosen = np.where(pursue, np.where(wanted, distance, np.inf).argmin(axis=1), -1)
+            goals[pursue] = positions[pursue, chosen[pursue]]
+        else:  # (most decisions) nothing to pursue: the sweep's goal for every robot
+            chosen = np.full(len(pending), -1)
         fresh = chosen != self.pursuing
         self.pursue_start[fresh] = time
         self.pursuing = chosen

@@ -30,12 +30,17 @@ def pairwise_hypot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.hypot(*_gaps(a, b))
 
 
+#: Relative margin by which squared gaps screen distances for certain: far beyond the
+#: rounding error of the squares and of hypot.
+SCREEN_MARGIN = 1e-9
+
+
 def none_within(a: np.ndarray, b: np.ndarray, radius: float) -> bool:
     """Whether every :func:`pairwise_hypot` distance exceeds ``radius``, for certain: the
-    squared gaps all exceed ``radius**2`` by a relative 1e-9, far beyond their rounding
-    error and hypot's (a screen cheaper than the distances; False may be a near miss)."""
+    squared gaps all exceed ``radius**2`` by ``SCREEN_MARGIN`` (a screen cheaper than the
+    distances; False may be a near miss)."""
     dx, dy = _gaps(a, b)
-    return not np.count_nonzero(dx * dx + dy * dy <= radius * radius * (1 + 1e-9))
+    return not np.count_nonzero(dx * dx + dy * dy <= radius * radius * (1 + SCREEN_MARGIN))
 
 
 def _gaps(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
