@@ -42,7 +42,9 @@ def test_the_policies_read_the_games_masks_and_the_right_of_way_only_holds_back(
                         assert not (plan["allowed"] & ~plan["mask"]).any()
                         if conflict:
                             corner = (plan["own"][0] - plan["origin"][0], plan["own"][1] - plan["origin"][1])
-                            assert np.array_equal(plan["mask"], move_mask(corner, 2, 2))
+                            at_rest = plan["goal"] == plan["own"] and all(c == g for c, g in plan["board"].values())
+                            board_moves = move_mask(corner, 2, 2)
+                            assert np.array_equal(plan["mask"], np.arange(5) == int(Action.STAY) if at_rest else board_moves)
                             boards += 1
                         done = a if plan["allowed"][a] else int(Action.STAY)
                         held += done != a

@@ -19,6 +19,7 @@ from cadqn_sb3.files import check_output_folder
 from cadqn_sb3.portable.shipped import aliases
 from cadqn_sb3.runtime.policies import DecisionPolicy, load_policy, load_policy_pair
 from cadqn_sb3.studies.catalog import STUDIES
+from cadqn_sb3.studies.config_sweep import ConfigSweep
 from cadqn_sb3.studies.conflict_study import CASES_PER_RUN, ConflictStudy
 from cadqn_sb3.studies.mission_study import MissionStudy
 from cadqn_sb3.studies.runner import run_study
@@ -74,6 +75,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="conflict policy: shipped (paper, extended, paper-dqn) or an exported .json "
                    "(default: extended; conflict_collisions: paper and extended)")
     p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported .json (default: default)")
+    p.add_argument("--configs", type=int_in(1, 100_000), default=None, metavar="N", help="config_sweep: random configurations to draw, refused ones included (default: 200)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a bar on stderr)")
     p.set_defaults(handler=run)
 
@@ -112,6 +114,13 @@ def _conflict_study(study: ConflictStudy, args: argparse.Namespace) -> ConflictS
     )
 
 
+def _config_sweep(study: ConfigSweep, args: argparse.Namespace) -> ConfigSweep:
+    for option, value in (("--robots", args.robots), ("--targets", args.targets), ("--time-limit", args.time_limit), ("--area", args.area)):
+        if value is not None:
+            raise CliError(f"{option}: {study.name} draws every setting of each configuration itself; drop {option}")
+    return replace(study, n_configs=args.configs if args.configs is not None else study.n_configs)
+
+
 def configure(args: argparse.Namespace) -> tuple[Study, partial]:
     """The study the options describe and the loader of its policies; ``CliError`` naming
     the option if a value is invalid."""
@@ -119,9 +128,15 @@ def configure(args: argparse.Namespace) -> tuple[Study, partial]:
     if isinstance(study, ConflictStudy):
         study = _conflict_study(study, args)
         return study, partial(conflict_policies, study.policies)
-    if args.conflict_policy is not None and args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
+    if args.configs is not None and not isinstance(study, ConfigSweep):
+        raise CliError(f"--configs: only config_sweep draws configurations; drop --configs for {study.name}")
+    if isinstance(study, ConfigSweep):
+        study = _config_sweep(study, args)
+    elif args.conflict_policy is not None and args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
-    return _mission_study(study, args), partial(mission_policies, args.conflict_policy or "extended", args.free_policy)
+    if not isinstance(study, ConfigSweep):
+        study = _mission_study(study, args)
+    return study, partial(mission_policies, args.conflict_policy or "extended", args.free_policy)
 
 
 def _short(text: str) -> str:

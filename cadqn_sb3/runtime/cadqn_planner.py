@@ -52,7 +52,7 @@ need it): the target its own allocation gave that neighbour, else the same searc
 it takes itself (the swarm searches together).
 """
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 from itertools import pairwise
@@ -79,7 +79,9 @@ from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.scenario import Scenario, identify
-from cadqn_sb3.runtime.search import SearchGoals, Sweep, search_heading, spread_node, step_along
+from cadqn_sb3.runtime.config import CLEARANCE_MARGIN, LEAD_ROOM
+from cadqn_sb3.runtime.hale import HALE_GAIN
+from cadqn_sb3.runtime.search import Pursuits, Sweep, SwarmLead, reach_route, spread_node, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
 #: The HALE passes a sweep point when it comes this close, m.
@@ -91,8 +93,6 @@ SWEEP_PATIENCE = 10.0
 #: Share of the decision period in which a robot makes its move (it is on its node,
 #: ready, when the next decision comes).
 MOVE_SHARE = 0.8
-#: Extra room beyond the safety distance a move must keep from other robots, m.
-CLEARANCE_MARGIN = 1.5
 #: What a robot takes for its mates' goals (:class:`CadqnPlanner`'s ``mate_goals``).
 MATE_GOALS = ("inferred", "oracle")
 _STAY = 4
@@ -100,6 +100,11 @@ _STAY = 4
 #: once (each plan gets a copy); and each as a list with the moves it allows.
 _BOARD_MASKS = {(x, y): move_mask((x, y), 2, 2) for x in (0, 1) for y in (0, 1)}
 _BOARD_MOVES = {corner: (mask.tolist(), mask.nonzero()[0].tolist()) for corner, mask in _BOARD_MASKS.items()}
+#: A robot on its goal, with every robot of its board on theirs, stays: the mask
+#: allows STAY alone (the policy still reads its state and picks the masked maximum).
+_HOLD_MASK = np.arange(N_ACTIONS) == _STAY
+_HOLD_MASK.flags.writeable = False
+_HOLD = (_HOLD_MASK, _HOLD_MASK.tolist(), [_STAY])
 
 
 class CadqnPlanner:
@@ -134,8 +139,10 @@ class CadqnPlanner:
         self.kinds = setup.kinds
         self.capacity = setup.capacity
         self.beliefs = Beliefs.empty(setup.starts, m)
-        sweep = Sweep(setup.sweep, SWEEP_PASS_RADIUS, SWEEP_LOOKAHEAD, SWEEP_PATIENCE)
-        self.search = SearchGoals(sweep, n, cfg.swarm_radius + cfg.r_global)
+        route = reach_route(cfg.area, cfg.swarm_radius, cfg.sweep_spacing)
+        self.route = Sweep(route, max(SWEEP_PASS_RADIUS, cfg.swarm_radius / 3), SWEEP_LOOKAHEAD, SWEEP_PATIENCE)
+        self.lead = SwarmLead(cfg.search_speed, HALE_GAIN, max(cfg.swarm_radius - cfg.grid_half_extent, LEAD_ROOM))
+        self.pursuits = Pursuits(n, cfg.swarm_radius + cfg.r_global)
         self.clearance = cfg.safety_distance + CLEARANCE_MARGIN
         self.decisions = 0
         self.conflict_decisions = 0
@@ -174,20 +181,20 @@ class CadqnPlanner:
         self._ranks = [(r - tick) % cfg.n_robots for r in range(cfg.n_robots)]
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
-        lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
+        lead = self.lead.update(obs.hale_velocity, unit(self.route.goal(obs.hale, obs.time) - obs.hale))
+        lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area, lead)
         failed = mem.presumed_failed(obs.time).tolist()
         near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
         inside = near_hale[..., 0] & near_hale[..., 1]
         live = mem.known & (mem.need > 0)
-        goals = self.search.goals(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
+        pursued = self.pursuits.update(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
+        self._pursuit = {k: mem.position[k, j] for k, j in enumerate(pursued) if j >= 0}
         sight = _Sight.of(obs, lattice, cfg.r_local)
-        hale = obs.hale.tolist()
-        headings = {goal: search_heading(hale, goal) for goal in set(map(tuple, goals))}  # most robots share the sweep's
         box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         alive = obs.alive.nonzero()[0].tolist()
 
         def plan_each() -> dict[int, dict | None]:
-            return {k: self._plan(obs, k, sight, failed[k], box, headings[tuple(goals[k])]) for k in alive}
+            return {k: self._plan(obs, k, sight, failed[k], box) for k in alive}
 
         self._own_goals: dict[int, tuple[int, int]] = {}
         if self.mate_goals == "oracle":  # a first pass for every robot's own goal
@@ -232,11 +239,11 @@ class CadqnPlanner:
             wait &= relative
         return Commands(offsets, relative, arrive, wait)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box", heading: tuple[int, int] | None) -> dict | None:
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> dict | None:
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
         destination of each action; None if no node is left for it. ``failed``: the
         neighbours it presumes failed; ``box``: the live targets each robot remembers in
-        the box; ``heading``: the grid direction of its search goal (:func:`search_heading`)."""
+        the box."""
         cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
         right_of_way = cfg.right_of_way
         cell = lattice.shape.cell_list
@@ -272,7 +279,7 @@ class CadqnPlanner:
             return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets.index(j)]).T)))]
 
         goals: dict[int, tuple[int, int]] = {}
-        own_goals, spread, size = self._own_goals, cfg.search == "spread", cfg.grid_size
+        own_goals, spread = self._own_goals, cfg.search == "spread"
 
         def goal_of(r: int) -> tuple[int, int]:
             if r not in goals:
@@ -280,13 +287,18 @@ class CadqnPlanner:
                     goals[r] = own_goals[r]
                 elif r in choice:
                     goals[r] = target_cell(choice[r])
+                elif r == k and k in self._pursuit:  # toward a target beside the swarm
+                    goals[r] = cell[int(np.argmin(np.hypot(*(lattice.positions - self._pursuit[k]).T)))]
                 elif spread and r == k:
                     goals[r] = spread_node(lattice.cells, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
-                else:
-                    goals[r] = cells[r] if heading is None else step_along(cells[r], heading, size)
+                else:  # searching: the grid carries it; it closes in toward the grid's centre
+                    goals[r] = gather_node(cells[r], occupied, exists, centre)
             return goals[r]
 
         in_order = sorted(ids)
+        occupied = set(cells.values())
+        exists = lattice.shape.numbers.__contains__
+        centre = (cfg.grid_size - 1) / 2
 
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
@@ -297,7 +309,6 @@ class CadqnPlanner:
             return identify(cells[r], goal_of(r), others, seen, exists)
 
         goal = goal_of(k)
-        exists = lattice.shape.numbers.__contains__
         verdict = verdict_of(k)
         board, mate_goals, mutual = [], [], []
         if verdict.conflict:
@@ -308,13 +319,19 @@ class CadqnPlanner:
             # the mates left to the policy ("mutual": only those it pictures on this board)
             mutual = board if right_of_way != "mutual" else [r for r in board if (v := verdict_of(r)).conflict and v.origin == verdict.origin]
             corner = own[0] - ox, own[1] - oy
-            mask = _BOARD_MASKS[corner].copy()
-            available, moves = _BOARD_MOVES[corner]
+            if goal == own and all(g == cells[r] for r, g in zip(board, mate_goals)):
+                mask, available, moves = _HOLD  # the game's end: every robot on its goal
+            else:
+                mask = _BOARD_MASKS[corner].copy()
+                available, moves = _BOARD_MOVES[corner]
         else:
             state = conflict_free_state(own, goal)
-            mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
-            available = mask.tolist()
-            moves = [a for a, free in enumerate(available) if free]
+            if goal == own:  # on its goal: the free game's end
+                mask, available, moves = _HOLD
+            else:
+                mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
+                available = mask.tolist()
+                moves = [a for a, free in enumerate(available) if free]
         node = nodes[k]
         steps = lattice.shape.step_list[node]
         destinations = [(positions[node], False)] * N_ACTIONS
@@ -506,6 +523,22 @@ def board_pairs(plans: dict[int, dict | None]) -> Iterator[tuple[int, dict, int,
             mate = plans.get(m)
             if mate is not None:
                 yield k, plan, m, mate
+
+
+def gather_node(own: tuple[int, int], occupied: set[tuple[int, int]], exists: Callable[[tuple[int, int]], bool], centre: float) -> tuple[int, int]:
+    """A searching robot's target node: one node from ``own`` toward the grid's centre
+    cell ``(centre, centre)`` (diagonally, else along one axis), if that node exists and
+    no sensed robot holds it; else ``own``. The formation closes in around the centre,
+    so the robots' centroid, which the HALE follows, stays where the grid's lead puts it."""
+    x, y = own
+    sx = (centre - x >= 1) - (x - centre >= 1)
+    sy = (centre - y >= 1) - (y - centre >= 1)
+    for step in ((sx, sy), (sx, 0), (0, sy)):
+        if step != (0, 0):
+            node = (x + step[0], y + step[1])
+            if exists(node) and node not in occupied:
+                return node
+    return own
 
 
 def goal_signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:

@@ -14,6 +14,12 @@ from cadqn_sb3.runtime.world import LAYOUTS
 #: Margin between the local sensor's range and twice the grid spacing, m: two robots
 #: that could step onto one node are at most 2 d apart and must sense each other.
 SENSING_MARGIN = 1.0
+#: Extra room beyond the safety distance a CA-DQN move keeps from other robots, m; the
+#: grid's nodes are at least this much further apart than the safety distance.
+CLEARANCE_MARGIN = 1.5
+#: Room left between the grid and the swarm box's edge on each side, m: the grid moves
+#: within the box by the swarm's lead (:class:`~cadqn_sb3.runtime.search.SwarmLead`).
+LEAD_ROOM = 2.0
 #: Whom a CA-DQN robot gives way to: every sensed neighbour, or those off its board.
 RIGHT_OF_WAY = ("off-board", "mutual", "all")
 
@@ -172,10 +178,14 @@ class MissionConfig:
 
     @property
     def spacing(self) -> float:
-        """Grid node spacing d, m."""
+        """Grid node spacing d, m: the grid spans the box less ``LEAD_ROOM`` on each side,
+        with nodes at least the safety distance plus ``CLEARANCE_MARGIN`` apart (nodes
+        beyond the box are then not generated), unless two robots that could step onto
+        one node -- at most 2 d apart -- would not sense each other."""
         if self.grid_spacing is not None:
             return self.grid_spacing
-        return min(2 * self.swarm_radius / (self.grid_size - 1), (self.r_local - SENSING_MARGIN) / 2)
+        span = max(2 * (self.swarm_radius - LEAD_ROOM), self.swarm_radius)
+        return min(max(span / (self.grid_size - 1), self.safety_distance + CLEARANCE_MARGIN), (self.r_local - SENSING_MARGIN) / 2)
 
     @property
     def grid_half_extent(self) -> float:
@@ -183,9 +193,17 @@ class MissionConfig:
         return min(self.spacing * (self.grid_size - 1) / 2, self.swarm_radius)
 
     @property
+    def sensed_half_width(self) -> float:
+        """Half the width the swarm's robots hold across the sweep's lanes, m (the grid's
+        half extent with the spacing at most ``(r_local - SENSING_MARGIN) / 2``, within the
+        box): with ``r_global`` on each side, what a lane of the sweep senses."""
+        spacing = self.grid_spacing if self.grid_spacing is not None else (self.r_local - SENSING_MARGIN) / 2
+        return min(spacing * (self.grid_size - 1) / 2, self.swarm_radius)
+
+    @property
     def lanes(self) -> float:
         """Distance between the sweep's lanes, m."""
-        return self.sweep_spacing if self.sweep_spacing is not None else 2 * (self.grid_half_extent + self.r_global)
+        return self.sweep_spacing if self.sweep_spacing is not None else 2 * (self.sensed_half_width + self.r_global)
 
     @property
     def motion(self) -> MotionLimits:

@@ -93,7 +93,7 @@ class Lattice:
     :param shape: which nodes are generated (``index``, ``cells``) and its tables.
     :param lo: lower corner of the allowed region (swarm box within the area).
     :param hi: upper corner of the allowed region.
-    :param centre: the lattice centre (the HALE).
+    :param centre: the lattice centre (the HALE, shifted by the swarm's lead).
     """
 
     positions: np.ndarray
@@ -144,15 +144,18 @@ def lattice_offsets(size: int, spacing: float) -> np.ndarray:
 
 
 def build_lattice(
-    hale: np.ndarray, size: int, spacing: float, swarm_radius: float, area: tuple[float, float]
+    hale: np.ndarray, size: int, spacing: float, swarm_radius: float, area: tuple[float, float], lead: np.ndarray | None = None
 ) -> Lattice:
-    """The lattice centred on ``hale``, keeping only nodes inside both boundaries."""
-    pos = np.asarray(hale, dtype=float) + lattice_offsets(size, spacing)
-    lo = np.maximum(np.asarray(hale) - swarm_radius, 0.0)
-    hi = np.minimum(np.asarray(hale) + swarm_radius, np.asarray(area, dtype=float))
+    """The lattice centred on ``hale`` (shifted by ``lead``, m, when given), keeping only
+    nodes inside both boundaries (the swarm box around the HALE, and the area)."""
+    hale = np.asarray(hale, dtype=float)
+    centre = hale if lead is None else hale + lead
+    pos = centre + lattice_offsets(size, spacing)
+    lo = np.maximum(hale - swarm_radius, 0.0)
+    hi = np.minimum(hale + swarm_radius, np.asarray(area, dtype=float))
     within = (pos >= lo - EPS) & (pos <= hi + EPS)
     keep = within[..., 0] & within[..., 1]
-    return Lattice(pos[keep], grid_shape(keep.tobytes(), size), lo, hi, float(spacing), np.asarray(hale, dtype=float))
+    return Lattice(pos[keep], grid_shape(keep.tobytes(), size), lo, hi, float(spacing), centre)
 
 
 def assign_nodes(lattice: Lattice, objects: np.ndarray, ids: np.ndarray, taken: np.ndarray | None = None) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 from cadqn_sb3.runtime.sensors import SCREEN_MARGIN
 
 #: Approach rate toward the centroid, 1/s.
-HALE_GAIN = 2.0
+HALE_GAIN = 6.0
 
 
 class Hale:
@@ -39,8 +39,9 @@ class Hale:
     def step(self, robots: np.ndarray, operational: np.ndarray, dt: float, tether: float | None = None) -> None:
         """Fly one step of ``dt`` s toward the centroid of ``robots[operational]``
         (stay put if none is operational). With ``tether`` (m) it keeps the swarm intact:
-        it goes no further than ``tether`` (Chebyshev) from any operational robot, where
-        the robots' spread allows it. (Two numbers: plain floats, not numpy.)"""
+        it goes no further than ``tether`` (Chebyshev) from any operational robot, or,
+        on an axis where the robots spread wider than twice that, midway between the
+        extremes. (Two numbers: plain floats, not numpy.)"""
         count = np.count_nonzero(operational)
         if not count:
             self.velocity = np.zeros(2)
@@ -61,7 +62,8 @@ class Hale:
         if tether is not None:
             xs, ys = team.T.tolist()
             lo, hi = [max(xs) - tether, max(ys) - tether], [min(xs) + tether, min(ys) + tether]
-            new = [_clip(v, a, b) if a <= b else v for v, a, b in zip(new, lo, hi)]
+            # where the robots spread wider than twice the tether, midway between the extremes
+            new = [_clip(v, a, b) if a <= b else (a + b) / 2 for v, a, b in zip(new, lo, hi)]
         nx, ny = self._bounded(*new)
         self.velocity = np.array([(nx - x) / dt, (ny - y) / dt])
         self.position = np.array([nx, ny])

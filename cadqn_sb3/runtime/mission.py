@@ -42,13 +42,18 @@ from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
 #: How far inside the swarm box's edge and the area's edge reference points stay, m.
 BOX_MARGIN = 0.5
 AREA_MARGIN = 0.5
-#: How far beyond the swarm box's half side the HALE lets a robot fall behind, m.
-HALE_TETHER = 0.9
+#: How far from a robot, short of the swarm box's half side, the HALE may go, m: a robot
+#: held at a point of the box (a target it neutralises) holds the box, which cannot then
+#: leave it behind (its reference point stays ``BOX_MARGIN`` inside the box's edge).
+HALE_TETHER = 0.3
 #: How far beyond the swarm box's edge a robot's own step may take it, m.
 FENCE_SLACK = 0.1
 #: How far inside the area the HALE keeps the grid's outer nodes, m (room for a robot
-#: on an edge node to turn without crossing the area's edge).
+#: on an edge node to turn without crossing the area's edge) ...
 GRID_INSET = 1.5
+#: ... unless the box would then not reach this far beyond the area's edges, m: every
+#: point of the area can lie inside the box.
+BOX_REACH = 2.0
 
 
 def make_targets(cfg: MissionConfig, rng: np.random.Generator) -> Targets:
@@ -63,7 +68,7 @@ def make_targets(cfg: MissionConfig, rng: np.random.Generator) -> Targets:
 def mission_sweep(cfg: MissionConfig) -> np.ndarray:
     """The search sweep every robot knows in advance: lanes ``cfg.lanes`` apart, kept
     the grid's half extent inside the area's edges (so the swarm's robots reach them)."""
-    return sweep_path(cfg.area, cfg.lanes, cfg.grid_half_extent)
+    return sweep_path(cfg.area, cfg.lanes, cfg.sensed_half_width)
 
 
 class Mission:
@@ -96,7 +101,7 @@ class Mission:
         n = cfg.n_robots
         self.robots = RobotStates.at(start_positions(self.rng, n, min(cfg.start_size, *cfg.area), cfg.guard + 1.0), self.rng.uniform(-np.pi, np.pi, n))
         self.capacity = np.full((n, cfg.n_resource_types), np.iinfo(np.int64).max if cfg.capacity is None else cfg.capacity, dtype=np.int64)
-        inset = np.minimum(cfg.grid_half_extent + GRID_INSET, np.asarray(cfg.area, float) / 2)
+        inset = np.minimum(max(min(cfg.grid_half_extent + GRID_INSET, cfg.swarm_radius - BOX_REACH), 0.0), np.asarray(cfg.area, float) / 2)
         self.hale = Hale(self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset))
         self.hale_watch = StillnessTracker(1, self.robots.position, FAIL_DETECT_TIME)
         self._in_view = np.ones((1, n), dtype=bool)  # the HALE sees every robot
@@ -205,7 +210,7 @@ class Mission:
         self.time = round(self.step_index * cfg.dt, 9)
         self._apply_failures()
         self.hale_watch.update(self.time, robots.position, self._in_view)
-        tether = cfg.swarm_radius + HALE_TETHER if self.planner.keeps_swarm_box else None
+        tether = cfg.swarm_radius - BOX_MARGIN + HALE_TETHER if self.planner.keeps_swarm_box else None
         self.hale.step(robots.position, ~self.hale_watch.presumed_failed(self.time)[0], cfg.dt, tether)
         self._new_visits += self.targets.capture(self.time, robots.position, self.capacity, cfg.capture_radius, robots.alive)
         self._count_collisions()

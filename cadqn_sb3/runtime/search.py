@@ -1,37 +1,25 @@
-"""Search: where a robot heads when it has no target to neutralise.
+"""Search: how the CA-DQN swarm moves while it has no target to neutralise.
 
-Each robot keeps its **own** memory (nothing is shared): the targets it has sensed
-(last position and need) and the HALE's track.
+**The route.** Every robot knows the same boustrophedon route over the area in advance
+(:func:`reach_route`): lanes close enough that every point of the area passes inside the
+swarm box, so a target the swarm senses on one lane is reached on that lane or the
+next, and no target needs a pursuit the rest of the swarm cannot know about. Where the
+swarm is along the route each robot reads from the HALE's track (:class:`Sweep`); all
+robots sense the same HALE, so they all read the same point without a message. The
+route repeats: a target missed in one pass (noise, missed detections, a failed robot) is
+met on the next.
 
-``coverage`` rule (default):
+**The grid carries the swarm.** A searching robot's target node is its own node (the
+paper: "when no targets are detected, the target node and assigned node can be the same,
+thus generating a straight-line trajectory"). The grid moves: it is centred on the HALE
+plus the swarm's lead (:class:`SwarmLead`), an offset every robot computes alike from the
+HALE's sensed velocity, so that the robots' centroid, and with it the HALE, advances
+along the route at the search pace whatever the number of robots.
 
-* **goal**: the remembered live target outside the swarm box nearest the HALE, if it is
-  within ``r_s + r_g`` of the HALE (the swarm must move to bring it in; inside the box
-  allocation handles it, further away the sweep will), else a point on a boustrophedon
-  sweep of the area that every robot knows in advance (:func:`sweep_path`). Where the
-  swarm is along the sweep each robot reads from its own memory of the HALE's track
-  (:class:`Sweep`); all robots sense the same HALE, so they reach the same goal without
-  a message and the swarm moves as one. (Each robot heading for the unexplored cell of
-  its own coverage map nearest the HALE instead pulled robots on opposite sides of the
-  swarm, which had explored different discs, in opposite directions: it stalled.) A
-  target missed in one sweep -- noise, missed detections, a failed robot -- is met on
-  the next.
-  A pursuit that has not brought its target into the box within ``PURSUIT_TIME`` makes
-  the robot follow the sweep for ``DEFER_TIME`` (:class:`SearchGoals`): teammates that
-  never sensed the target follow the sweep, robots pursuing different targets pull
-  apart, and such a tug of war holds the swarm still; the sweep comes back to it.
-* **target node** (:func:`step_toward`): two nodes from the robot's own in the direction
-  from the HALE to the goal, clipped to the grid; robots at the front edge hold their
-  edge node, which moves with the HALE. Robots crowding the front side of the grid pull
-  the centroid, and so the HALE (capped at the search pace), that way: the swarm
-  advances because its robots choose the front nodes. (From the robot's own position
-  instead, the rim robots head for the goal point from all sides and the formation
-  contracts rather than moves.)
-
-``spread`` rule (the paper's): the target node is the grid node furthest from the
-sensed neighbours (the paper's "select a target node away from the neighbouring
-robots"). The HALE sits at the centroid and spreading is symmetric, so this alone
-does not carry the swarm anywhere; it is kept for comparison.
+``spread`` rule (the paper's): a searching robot's target node is instead the grid node
+furthest from its sensed neighbours ("select a target node away from the neighbouring
+robots"), so the swarm spreads within its grid; the grid carries it along the route
+alike.
 """
 
 import math
@@ -39,8 +27,6 @@ import math
 import numpy as np
 
 SEARCH_RULES = ("coverage", "spread")
-#: cos(67.5 deg): a goal direction within 67.5 deg of an axis steps along it (8-way).
-_AXIS_COS = math.cos(math.radians(67.5))
 
 
 def sweep_path(area: tuple[float, float], spacing: float, margin: float, step: float = 1.0) -> np.ndarray:
@@ -103,37 +89,6 @@ class Sweep:
         return self.path[(self.progress + self.lookahead) % len(self.path)]
 
 
-def step_toward(own: tuple[int, int], hale: np.ndarray, goal_xy: np.ndarray, size: int | None) -> tuple[int, int]:
-    """The coverage rule's target node: two nodes from ``own`` in the direction from the
-    HALE to ``goal_xy`` (8-way, grid y downwards), clipped to the ``size x size`` grid (not
-    clipped if ``size`` is None). Every robot takes the same direction, so the swarm
-    translates instead of converging on the goal point."""
-    heading = search_heading(hale, goal_xy)
-    return own if heading is None else step_along(own, heading, size)
-
-
-def search_heading(hale: np.ndarray, goal_xy: np.ndarray) -> tuple[int, int] | None:
-    """The grid direction ``(sx, sy)`` of :func:`step_toward` (8-way, grid y downwards), or
-    None when the goal is at the HALE."""
-    dx, dy = float(goal_xy[0] - hale[0]), float(goal_xy[1] - hale[1])
-    norm = math.hypot(dx, dy)
-    if norm < 1e-9:
-        return None
-    sx = (dx > 0) - (dx < 0) if abs(dx) >= _AXIS_COS * norm else 0
-    sy = (dy < 0) - (dy > 0) if abs(dy) >= _AXIS_COS * norm else 0  # grid y runs down
-    return sx, sy
-
-
-def step_along(own: tuple[int, int], heading: tuple[int, int], size: int | None) -> tuple[int, int]:
-    """Two nodes from ``own`` along the grid direction ``heading``, clipped as in
-    :func:`step_toward`."""
-    sx, sy = heading
-    if size is None:
-        return own[0] + 2 * sx, own[1] + 2 * sy
-    x, y, last = own[0] + 2 * sx, own[1] + 2 * sy, size - 1  # min(max(v, 0), last), without the calls:
-    return 0 if x < 0 else last if x > last else x, 0 if y < 0 else last if y > last else y
-
-
 def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, int]) -> tuple[int, int]:
     """The paper's rule: the node maximising the distance to the nearest sensed
     neighbour (grid units), ties to the node nearest ``own``, then the lowest index;
@@ -146,44 +101,94 @@ def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, 
     return int(cells[best, 0]), int(cells[best, 1])
 
 
-#: How long a robot steers toward a remembered target outside the swarm box before it
-#: gives up, and how long it then follows the sweep before it pursues again, s.
-PURSUIT_TIME = 20.0
-DEFER_TIME = 30.0
+#: How far inside the swarm box's edge every point of the area comes as the swarm
+#: follows its route, m (the route's lanes are this much closer than the box is wide).
+REACH_MARGIN = 3.0
 
 
-class SearchGoals:
-    """Every robot's search goal (see the module doc): its own pursuit memory, and the
-    sweep progress, which all robots read alike from the HALE's track (kept once).
+def reach_route(area: tuple[float, float], swarm_radius: float, lanes: float | None = None) -> np.ndarray:
+    """The CA-DQN swarm's route (:func:`sweep_path`): lanes at most ``2 (swarm_radius -
+    REACH_MARGIN)`` apart (or ``lanes`` m), the first and last that far inside the area's
+    edges, so that every point of the area passes ``REACH_MARGIN`` inside the swarm box
+    once a pass: a target the swarm senses it also reaches, on one lane or the next."""
+    reach = max(swarm_radius - REACH_MARGIN, 0.5)
+    return sweep_path(area, 2 * reach if lanes is None else lanes, reach)
 
-    :param sweep: the sweep progress (:class:`Sweep`).
-    :param n: robots.
-    :param pursuit_range: how far from the HALE a remembered target is pursued, m.
+
+class SwarmLead:
+    """The offset of the swarm's grid from the HALE, m, which carries the swarm along its
+    route at the search pace: every robot holds its node of the grid centred on the
+    HALE plus this offset, and the HALE flies toward the robots' centroid. The offset is
+    an integral law on the HALE's velocity, which every robot senses alike, so every
+    robot computes the same offset and builds the same grid: each decision it moves by
+    ``gain`` times the velocity error (the search pace along ``heading`` minus the HALE's
+    velocity) over the HALE's approach rate, kept within ``limit`` m of the HALE.
+
+    :param pace: the search pace, m/s.
+    :param rate: the HALE's approach rate toward the centroid, 1/s.
+    :param limit: the longest offset, m.
+    :param gain: the share of the velocity error corrected each decision.
     """
 
-    def __init__(self, sweep: Sweep, n: int, pursuit_range: float):
-        self.sweep = sweep
-        self.pursuit_range = pursuit_range
-        self.pursuing = np.full(n, -1)
-        self.pursue_start = np.zeros(n)
-        self.deferred_until = np.zeros(n)
+    def __init__(self, pace: float, rate: float, limit: float, gain: float = 0.5):
+        self.pace = pace
+        self.rate = rate
+        self.limit = limit
+        self.gain = gain
+        self.offset = np.zeros(2)
 
-    def goals(self, time: float, hale: np.ndarray, pending: np.ndarray, positions: np.ndarray) -> np.ndarray:
-        """``(N, 2)`` goals: the nearest to the HALE of each robot's ``pending (N, M)``
-        targets (live, remembered at ``positions (N, M, 2)``, outside the box) within
-        the pursuit range, else the sweep goal."""
-        goals = self.sweep.goal(hale, time)[None, :].repeat(len(pending), axis=0)
-        overdue = (self.pursuing >= 0) & (time - self.pursue_start >= PURSUIT_TIME)
-        self.deferred_until[overdue] = time + DEFER_TIME
+    def update(self, hale_velocity: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """The offset after this decision's velocity reading (``heading``: a unit vector,
+        or zero to hold still)."""
+        (hx, hy), (vx, vy), (ox, oy) = (np.asarray(v, float).tolist() for v in (heading, hale_velocity, self.offset))
+        k = self.gain / self.rate
+        ox, oy = ox + k * (self.pace * hx - vx), oy + k * (self.pace * hy - vy)
+        norm = math.hypot(ox, oy)
+        scale = self.limit / norm if norm > self.limit else 1.0
+        self.offset = np.array([ox * scale, oy * scale])
+        return self.offset
+
+
+#: How long a robot steers toward a remembered target outside the swarm box before it
+#: gives up, and how long it then leaves that target to the route, s.
+PURSUIT_TIME = 20.0
+PURSUIT_DEFER_TIME = 30.0
+
+
+class Pursuits:
+    """Which remembered live target outside the swarm box each robot pursues: the one
+    nearest the HALE within ``reach`` m of it, from the robot's own memory. A pursuit
+    that has not brought its target into the box within ``PURSUIT_TIME`` is left to the
+    route for ``PURSUIT_DEFER_TIME`` (robots pursuing targets on opposite sides would
+    otherwise hold the swarm still); the route comes back to it.
+
+    :param n: robots.
+    :param reach: how far from the HALE a remembered target is pursued, m.
+    """
+
+    def __init__(self, n: int, reach: float):
+        self.reach = reach
+        self.target = np.full(n, -1)
+        self.since = np.zeros(n)
+        self.deferred = np.zeros(n)
+
+    def update(self, time: float, hale: np.ndarray, pending: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """``(N,)`` the target each robot pursues (-1: none), from ``pending (N, M)``: its
+        remembered live targets outside the box, at ``positions (N, M, 2)``."""
+        overdue = (self.target >= 0) & (time - self.since >= PURSUIT_TIME)
+        self.deferred[overdue] = time + PURSUIT_DEFER_TIME
+        chosen = np.full(len(pending), -1)
         if np.count_nonzero(pending):
             distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
-            wanted = pending & (distance <= self.pursuit_range) & (self.deferred_until <= time)[:, None]
+            wanted = pending & (distance <= self.reach) & (self.deferred <= time)[:, None]
             pursue = wanted.any(axis=1)
             chosen = np.where(pursue, np.where(wanted, distance, np.inf).argmin(axis=1), -1)
-            goals[pursue] = positions[pursue, chosen[pursue]]
-        else:  # (most decisions) nothing to pursue: the sweep's goal for every robot
-            chosen = np.full(len(pending), -1)
-        fresh = chosen != self.pursuing
-        self.pursue_start[fresh] = time
-        self.pursuing = chosen
-        return goals
+        self.since[chosen != self.target] = time
+        self.target = chosen
+        return chosen
+
+
+def unit(vector: np.ndarray) -> np.ndarray:
+    """``vector`` scaled to length 1 (zero stays zero)."""
+    norm = math.hypot(*np.asarray(vector, float).tolist())
+    return np.zeros(2) if norm < 1e-9 else np.asarray(vector, float) / norm

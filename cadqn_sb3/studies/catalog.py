@@ -11,6 +11,7 @@ MRT study's setting (90 x 90 m, 6 robots), as the supplement presents them toget
 from dataclasses import replace
 
 from cadqn_sb3.runtime.config import MissionConfig
+from cadqn_sb3.studies.config_sweep import ConfigSweep
 from cadqn_sb3.studies.conflict_study import ConflictStudy
 from cadqn_sb3.studies.mission_study import MissionStudy
 from cadqn_sb3.studies.study import Study
@@ -53,5 +54,6 @@ _STUDIES: list[Study] = [
         replace(COMPARISON, planner="coalition"), {"n_robots": (3, 6, 10, 15), "comm_range": (None, 30.0)}, 50, "robots",
     ),
     ConflictStudy(),
+    ConfigSweep(),
 ]
 STUDIES: dict[str, Study] = {s.name: s for s in _STUDIES}
