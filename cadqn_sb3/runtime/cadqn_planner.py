@@ -14,8 +14,12 @@ For each operational robot:
 2. **allocation**: eq. 5-6 over itself, the neighbours it does not presume failed and the
    live targets it remembers inside the box, excluding what it knows was visited by whom
    (:mod:`~cadqn_sb3.runtime.memory`).
-3. **goal node**: the node of its target, or the search rule's node
-   (:mod:`~cadqn_sb3.runtime.search`).
+3. **goal node**: the node of its target; else, toward a remembered live target beside
+   the box, the node nearest it; else the search rule's node (:mod:`~cadqn_sb3.runtime.search`:
+   one node nearer the grid's centre, or with ``spread`` one node further from its
+   neighbours). The grid itself is centred on the HALE plus the swarm's lead
+   (:class:`~cadqn_sb3.runtime.search.SwarmLead`), which carries the searching swarm
+   along its route at the search pace.
 4. **Scenario-Identifier** (Algorithm 1) -> conflict (the 12-number state on the 2x2
    board) or conflict-free (the 2-number state, masked nodes). On a board, goal nodes
    two robots would share are made distinct (:func:`~cadqn_sb3.core.distinct_targets`),
@@ -84,12 +88,11 @@ from cadqn_sb3.runtime.hale import HALE_GAIN
 from cadqn_sb3.runtime.search import Pursuits, Sweep, SwarmLead, reach_route, spread_node, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
-#: The HALE passes a sweep point when it comes this close, m.
-SWEEP_PASS_RADIUS = 5.0
-#: How far ahead of the HALE's progress along the sweep the search goal lies, m.
-SWEEP_LOOKAHEAD = 20.0
-#: How long the sweep's progress may stand still before it moves on regardless, s.
-SWEEP_PATIENCE = 10.0
+#: The HALE passes a point of the swarm's route when it comes this close, m (or a third
+#: of the box's half side, if that is more).
+ROUTE_PASS_RADIUS = 5.0
+#: How far ahead of the HALE's progress along the route the point it heads for lies, m.
+ROUTE_LOOKAHEAD = 20.0
 #: Share of the decision period in which a robot makes its move (it is on its node,
 #: ready, when the next decision comes).
 MOVE_SHARE = 0.8
@@ -140,8 +143,8 @@ class CadqnPlanner:
         self.capacity = setup.capacity
         self.beliefs = Beliefs.empty(setup.starts, m)
         route = reach_route(cfg.area, cfg.swarm_radius, cfg.sweep_spacing)
-        self.route = Sweep(route, max(SWEEP_PASS_RADIUS, cfg.swarm_radius / 3), SWEEP_LOOKAHEAD, SWEEP_PATIENCE)
-        self.lead = SwarmLead(cfg.search_speed, HALE_GAIN, max(cfg.swarm_radius - cfg.grid_half_extent, LEAD_ROOM))
+        self.route = Sweep(route, max(ROUTE_PASS_RADIUS, cfg.swarm_radius / 3), ROUTE_LOOKAHEAD)
+        self.lead = SwarmLead(cfg.search_speed, HALE_GAIN, max(cfg.swarm_radius - cfg.grid_half_extent, LEAD_ROOM) + cfg.spacing)
         self.pursuits = Pursuits(n, cfg.swarm_radius + cfg.r_global)
         self.clearance = cfg.safety_distance + CLEARANCE_MARGIN
         self.decisions = 0
@@ -526,19 +529,23 @@ def board_pairs(plans: dict[int, dict | None]) -> Iterator[tuple[int, dict, int,
 
 
 def gather_node(own: tuple[int, int], occupied: set[tuple[int, int]], exists: Callable[[tuple[int, int]], bool], centre: float) -> tuple[int, int]:
-    """A searching robot's target node: one node from ``own`` toward the grid's centre
-    cell ``(centre, centre)`` (diagonally, else along one axis), if that node exists and
-    no sensed robot holds it; else ``own``. The formation closes in around the centre,
-    so the robots' centroid, which the HALE follows, stays where the grid's lead puts it."""
+    """A searching robot's target node: of the nodes next to ``own`` (8-way) that exist
+    and that no sensed robot holds, the one nearest the grid's centre cell ``(centre,
+    centre)`` if it is nearer than ``own`` (ties in the order of :data:`_AROUND`); else
+    ``own``. The formation closes in around the centre, so the robots' centroid, which
+    the HALE follows, stays where the swarm's lead puts the grid."""
     x, y = own
-    sx = (centre - x >= 1) - (x - centre >= 1)
-    sy = (centre - y >= 1) - (y - centre >= 1)
-    for step in ((sx, sy), (sx, 0), (0, sy)):
-        if step != (0, 0):
-            node = (x + step[0], y + step[1])
-            if exists(node) and node not in occupied:
-                return node
-    return own
+    best, best_d = own, (x - centre) ** 2 + (y - centre) ** 2
+    for dx, dy in _AROUND:
+        node = (x + dx, y + dy)
+        d = (node[0] - centre) ** 2 + (node[1] - centre) ** 2
+        if d < best_d - 1e-9 and exists(node) and node not in occupied:
+            best, best_d = node, d
+    return best
+
+
+#: The eight nodes around a node, as offsets: the four moves first, then the diagonals.
+_AROUND = ((-1, 0), (0, -1), (1, 0), (0, 1), (-1, -1), (1, -1), (1, 1), (-1, 1))
 
 
 def goal_signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:

@@ -184,7 +184,7 @@ class MissionConfig:
         one node -- at most 2 d apart -- would not sense each other."""
         if self.grid_spacing is not None:
             return self.grid_spacing
-        span = max(2 * (self.swarm_radius - LEAD_ROOM), self.swarm_radius)
+        span = max(2 * (self.swarm_radius - LEAD_ROOM), 0.0)
         return min(max(span / (self.grid_size - 1), self.safety_distance + CLEARANCE_MARGIN), (self.r_local - SENSING_MARGIN) / 2)
 
     @property

@@ -144,16 +144,20 @@ def lattice_offsets(size: int, spacing: float) -> np.ndarray:
 
 
 def build_lattice(
-    hale: np.ndarray, size: int, spacing: float, swarm_radius: float, area: tuple[float, float], lead: np.ndarray | None = None
+    hale: np.ndarray, size: int, spacing: float, swarm_radius: float, area: tuple[float, float], lead: np.ndarray | None = None, room: float = 0.0
 ) -> Lattice:
-    """The lattice centred on ``hale`` (shifted by ``lead``, m, when given), keeping only
-    nodes inside both boundaries (the swarm box around the HALE, and the area)."""
+    """The lattice centred on ``hale``, keeping only nodes inside both boundaries (the
+    swarm box around the HALE, and the area). With ``lead`` (m; its length at most
+    ``room``), the nodes kept are those within ``swarm_radius - room`` of the HALE, and
+    they lie shifted by ``lead`` (so they stay inside the box, and the area)."""
     hale = np.asarray(hale, dtype=float)
+    offsets = lattice_offsets(size, spacing)
     centre = hale if lead is None else hale + lead
-    pos = centre + lattice_offsets(size, spacing)
+    pos = centre + offsets
+    inner = np.abs(offsets) <= swarm_radius - room + EPS
     lo = np.maximum(hale - swarm_radius, 0.0)
     hi = np.minimum(hale + swarm_radius, np.asarray(area, dtype=float))
-    within = (pos >= lo - EPS) & (pos <= hi + EPS)
+    within = inner & (pos >= lo - EPS) & (pos <= hi + EPS)
     keep = within[..., 0] & within[..., 1]
     return Lattice(pos[keep], grid_shape(keep.tobytes(), size), lo, hi, float(spacing), centre)
 

@@ -53,7 +53,7 @@ FENCE_SLACK = 0.1
 GRID_INSET = 1.5
 #: ... unless the box would then not reach this far beyond the area's edges, m: every
 #: point of the area can lie inside the box.
-BOX_REACH = 2.0
+BOX_REACH = 3.5
 
 
 def make_targets(cfg: MissionConfig, rng: np.random.Generator) -> Targets:

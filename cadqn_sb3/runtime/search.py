@@ -9,17 +9,20 @@ robots sense the same HALE, so they all read the same point without a message. T
 route repeats: a target missed in one pass (noise, missed detections, a failed robot) is
 met on the next.
 
-**The grid carries the swarm.** A searching robot's target node is its own node (the
-paper: "when no targets are detected, the target node and assigned node can be the same,
-thus generating a straight-line trajectory"). The grid moves: it is centred on the HALE
-plus the swarm's lead (:class:`SwarmLead`), an offset every robot computes alike from the
+**The grid carries the swarm.** A searching robot holds its node, or steps to a free
+node nearer the grid's centre, so the formation stays compact around it (the paper:
+"when no targets are detected, the target node and assigned node can be the same, thus
+generating a straight-line trajectory"). The grid moves: it is centred on the HALE plus
+the swarm's lead (:class:`SwarmLead`), an offset every robot computes alike from the
 HALE's sensed velocity, so that the robots' centroid, and with it the HALE, advances
-along the route at the search pace whatever the number of robots.
+along the route at the search pace whatever the number of robots. A robot that
+remembers a live target beside the box heads for the node nearest it
+(:class:`Pursuits`), pulling the swarm toward it.
 
-``spread`` rule (the paper's): a searching robot's target node is instead the grid node
-furthest from its sensed neighbours ("select a target node away from the neighbouring
-robots"), so the swarm spreads within its grid; the grid carries it along the route
-alike.
+``spread`` rule (the paper's): a searching robot's target node is instead the node next
+to it (or its own) furthest from its sensed neighbours ("select a target node away from
+the neighbouring robots"), so the swarm spreads within its grid, step by step; the grid
+carries it along the route alike.
 """
 
 import math
@@ -90,15 +93,18 @@ class Sweep:
 
 
 def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, int]) -> tuple[int, int]:
-    """The paper's rule: the node maximising the distance to the nearest sensed
-    neighbour (grid units), ties to the node nearest ``own``, then the lowest index;
-    ``own`` when no neighbour is sensed."""
+    """The paper's rule, taken one node at a time: among ``own`` and the nodes next to it
+    (8-way), the one maximising the distance to the nearest sensed neighbour (grid units),
+    ties to ``own``, then to the lowest index; ``own`` when no neighbour is sensed. The
+    robots spread step by step and settle where no step takes them further from their
+    neighbours (a jump to the grid's far corner would cross the formation)."""
     if len(neighbour_cells) == 0:
         return own
-    d = np.hypot(*(cells[:, None, :] - neighbour_cells[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-    own_d = np.abs(cells - np.asarray(own)).sum(axis=1)
-    best = np.lexsort((own_d, -d))[0]
-    return int(cells[best, 0]), int(cells[best, 1])
+    step = np.abs(cells - np.asarray(own)).max(axis=1)
+    near = cells[step <= 1]
+    d = np.hypot(*(near[:, None, :] - neighbour_cells[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+    best = np.lexsort((step[step <= 1], -np.round(d, 9)))[0]
+    return int(near[best, 0]), int(near[best, 1])
 
 
 #: How far inside the swarm box's edge every point of the area comes as the swarm
