@@ -7,16 +7,32 @@ permissions (``0666`` less the umask, e.g. ``0644``), not ``mkstemp``'s ``0600``
 
 The commands check every output path with :func:`check_output` (or
 :func:`check_output_folder`) before any work starts, so that a path that cannot be
-written is refused at once, with one line naming the option.
+written is refused at once, with one line naming the option; :func:`check_outputs` also
+refuses two outputs of one command at one path and an output at the path of one of the
+command's inputs. The checks cover the temporary name beside each output too (it keeps
+the output's suffix and at most as much of its stem as fits in a file name).
 """
 
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "check_output", "check_output_folder", "write_bytes", "write_files", "write_text"]
+__all__ = [
+    "atomic_path",
+    "check_output",
+    "check_output_folder",
+    "check_outputs",
+    "write_bytes",
+    "write_files",
+    "write_text",
+]
+
+#: Longest file name, in bytes, that the usual file systems (ext4, XFS, APFS, NTFS) take.
+NAME_MAX = 255
+#: Random characters ``tempfile`` puts in a temporary name.
+_RANDOM_CHARS = 8
 
 
 def _file_mode() -> int:
@@ -24,6 +40,25 @@ def _file_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
+
+
+def _temp_affixes(path: Path) -> tuple[str, str]:
+    """The prefix and suffix of the temporary name beside ``path``: ``.STEM.`` (the stem
+    cut to fit :data:`NAME_MAX` with the rest) and ``.part`` plus ``path``'s suffix."""
+    suffix = f".part{path.suffix}"
+    room = max(NAME_MAX - 2 - _RANDOM_CHARS - len(os.fsencode(suffix)), 0)
+    stem = os.fsencode(path.stem)[:room].decode("utf-8", errors="ignore")
+    return f".{stem}.", suffix
+
+
+def _check_name(path: Path, what: str) -> None:
+    """Refuse a name, or a temporary name beside it, longer than :data:`NAME_MAX` bytes."""
+    size = len(os.fsencode(path.name))
+    if size > NAME_MAX:
+        raise ValueError(f"{what} file name {path.name[:40]!r}... is {size} bytes, more than the {NAME_MAX} a file name may have")
+    prefix, suffix = _temp_affixes(path)
+    if len(os.fsencode(prefix + suffix)) + _RANDOM_CHARS > NAME_MAX:
+        raise ValueError(f"{what} suffix {path.suffix[:40]!r}... is too long for the temporary name beside it ({NAME_MAX} bytes at most)")
 
 
 def _probe(folder: Path) -> None:
@@ -70,8 +105,46 @@ def check_output(path: str | Path | None, option: str, *, create_folders: bool =
         raise ValueError(f"{what} {str(path)!r} is a folder; give a file path")
     if path.exists() and not path.is_file():
         raise ValueError(f"{what} {str(path)!r} exists and is not a regular file")
+    _check_name(path, what)
     _writable_ancestor(path, what, create_folders)
     return path
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether writing ``a`` would write the file at ``b`` (same resolved path, or the
+    same existing file under two names, e.g. a hard link)."""
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_outputs(
+    outputs: Iterable[tuple[str, str | Path | None]],
+    inputs: Iterable[tuple[str, str | Path | None]] = (),
+    *,
+    create_folders: bool = True,
+) -> None:
+    """:func:`check_output` on every output, then refuse (``ValueError`` naming the
+    options) two outputs at one path, or an output at an input's path.
+
+    :param outputs: ``(option, path)`` of each output file; ``None`` paths are skipped.
+    :param inputs: ``(option, path)`` of each file the command reads.
+    :param create_folders: as in :func:`check_output`.
+    """
+    given = [(option, Path(path)) for option, path in outputs if path is not None]
+    for option, path in given:
+        check_output(path, option, create_folders=create_folders)
+    read = [(option, Path(path)) for option, path in inputs if path is not None]
+    for k, (option, path) in enumerate(given):
+        for other, earlier in given[:k]:
+            if _same_file(path, earlier):
+                raise ValueError(f"{option}: {str(path)!r} is also the {other} output; give each output its own path")
+        for source, input_path in read:
+            if _same_file(path, input_path):
+                raise ValueError(f"{option}: {str(path)!r} is the {source} input; an output must not overwrite an input")
 
 
 def check_output_folder(path: str | Path, option: str) -> Path:
@@ -106,7 +179,8 @@ def _atomic_paths(paths: list[Path]) -> Iterator[list[Path]]:
     try:
         for path in paths:
             path.parent.mkdir(parents=True, exist_ok=True)
-            fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{path.suffix}", dir=path.parent)
+            prefix, suffix = _temp_affixes(path)
+            fd, name = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=path.parent)
             os.close(fd)
             temps.append(Path(name))
         yield list(temps)

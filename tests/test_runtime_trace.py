@@ -148,19 +148,19 @@ def test_a_trace_refuses_inconsistent_fields_naming_the_field(key, bad, message)
 # -- the file ----------------------------------------------------------------------
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
-anything = st.floats(allow_nan=True, allow_infinity=True)
 
 
 @st.composite
 def traces(draw) -> Trace:
-    """Any valid trace, down to NaNs in positions and huge needs."""
+    """Any valid trace, down to extreme positions and huge needs (finite: a trace file
+    with a NaN or infinite position or heading is refused, see test_bad_input)."""
     n_samples, n, m = draw(st.integers(1, 12)), draw(st.integers(0, 4)), draw(st.integers(0, 3))
     steps = draw(hnp.arrays(np.float64, n_samples - 1, elements=st.floats(1e-3, 10.0)))
     ints = st.integers(0, 2**62)
     return Trace(
         t=np.concatenate([[0.0], np.cumsum(steps)]),
-        robots=draw(hnp.arrays(np.float64, (n_samples, n, 2), elements=anything)),
-        headings=draw(hnp.arrays(np.float64, (n_samples, n), elements=anything)),
+        robots=draw(hnp.arrays(np.float64, (n_samples, n, 2), elements=finite)),
+        headings=draw(hnp.arrays(np.float64, (n_samples, n), elements=finite)),
         alive=draw(hnp.arrays(np.bool_, (n_samples, n))),
         hale=draw(hnp.arrays(np.float64, (n_samples, 2), elements=finite)),
         area=draw(hnp.arrays(np.float64, 2, elements=st.floats(1e-3, 1e6))),

@@ -1,6 +1,7 @@
 """What the subcommands share: the error type, the one-line parser and argument types."""
 
 import argparse
+from pathlib import Path
 
 
 class CliError(Exception):
@@ -48,3 +49,15 @@ TRUST_HELP = (
 def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
     """The ``--trust-checkpoint`` flag of the commands that read SB3 checkpoints."""
     parser.add_argument("--trust-checkpoint", action="store_true", help=TRUST_HELP)
+
+
+def policy_files(option: str, value: str | Path | None) -> list[tuple[str, Path]]:
+    """``(option, path)`` of the files a policy option reads: an exported policy's
+    ``.json`` header and the ``.npz`` beside it (none for a shipped policy's name), the
+    inputs that :func:`~cadqn_sb3.files.check_outputs` keeps outputs away from."""
+    from cadqn_sb3.portable.shipped import SHIPPED
+
+    if value is None or str(value) in {p.alias for p in SHIPPED.values()}:
+        return []
+    path = Path(value)
+    return [(option, path.with_suffix(".json")), (option, path.with_suffix(".npz"))]

@@ -6,8 +6,8 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, int_in, seed
-from cadqn_sb3.files import check_output, write_text
+from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, int_in, policy_files, seed
+from cadqn_sb3.files import check_outputs, write_text
 from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
 
 
@@ -52,7 +52,8 @@ def load_actor(path: Path, trust: bool = False):
 
 
 def run(args: argparse.Namespace) -> int:
-    check_output(args.json, "--json")
+    inputs = [("CHECKPOINT", args.checkpoint)] if args.checkpoint.suffix == ".zip" else policy_files("CHECKPOINT", args.checkpoint)
+    check_outputs((("--json", args.json),), inputs)
     actor = load_actor(args.checkpoint, args.trust_checkpoint)
     if args.game and actor.game != args.game:
         raise CliError(f"{args.checkpoint} is a {actor.game} policy, not {args.game}")

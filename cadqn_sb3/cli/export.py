@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, add_trust_checkpoint
-from cadqn_sb3.files import check_output
+from cadqn_sb3.files import check_outputs
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,8 +47,8 @@ def run(args: argparse.Namespace) -> int:
         output = output / "policy"
     if output.suffix in (".json", ".npz", ".onnx"):
         output = output.with_suffix("")
-    for suffix in (".json", ".npz") + ((".onnx",) if args.onnx else ()):
-        check_output(output.with_name(output.name + suffix), "--output")
+    suffixes = (".json", ".npz") + ((".onnx",) if args.onnx else ())
+    check_outputs((("--output", output.with_name(output.name + s)) for s in suffixes), (("CHECKPOINT", args.checkpoint),))
     written = export_checkpoint(args.checkpoint, output, onnx=args.onnx, trust=args.trust_checkpoint)
     for path in (written.header, written.weights, written.onnx):
         if path is not None:

@@ -13,8 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
-from cadqn_sb3.cli.args import CliError, int_in, seed
-from cadqn_sb3.files import check_output, write_text
+from cadqn_sb3.cli.args import CliError, int_in, policy_files, seed
+from cadqn_sb3.files import check_outputs, write_text
 from cadqn_sb3.planners import PLANNER_FACTORIES, USES_POLICIES, make_planner
 from cadqn_sb3.portable.shipped import aliases
 from cadqn_sb3.runtime.config import RIGHT_OF_WAY, MissionConfig
@@ -169,8 +169,11 @@ def _pct(share: float | None) -> str:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``cadqn mission``."""
     config = config_from_args(args)
-    for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif"), (args.trace, "--trace")):
-        check_output(path, option, create_folders=False)
+    check_outputs(
+        (("--json", args.json), ("--png", args.png), ("--gif", args.gif), ("--trace", args.trace)),
+        policy_files("--conflict-policy", args.conflict_policy) + policy_files("--free-policy", args.free_policy),
+        create_folders=False,
+    )
     if args.gif is not None:
         try:
             import PIL  # noqa: F401

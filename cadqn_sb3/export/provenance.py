@@ -4,56 +4,34 @@ rl-zoo run it came from when the zoo's files lie beside the checkpoint.
 rl-zoo saves a run as ``logs/<algo>/<env>_<n>/<env>.zip`` (also ``best_model.zip`` and
 ``rl_model_<k>_steps.zip``) with ``<env>/config.yml``, ``<env>/args.yml`` and
 ``<env>/command.txt`` next to them. Its YAML files carry Python tags
-(``!!python/object/apply:collections.OrderedDict``); they are read here with a safe
-loader that turns those tags into plain data and never constructs an object.
+(``!!python/object/apply:collections.OrderedDict``); they are read with the package's
+safe loader (:func:`~cadqn_sb3.safe_files.read_yaml`), which turns those tags into plain
+data and never constructs an object.
 """
 
 from pathlib import Path
 
-import yaml
-
 from cadqn_sb3.portable.format import sha256_of
+from cadqn_sb3.safe_files import MAX_YAML_BYTES, UnsafeFileError, read_text, read_yaml
 
 ZOO_FILES = ("config.yml", "args.yml", "command.txt")
 
 
-class _ZooLoader(yaml.SafeLoader):
-    """A safe loader that reads rl-zoo's ``!!python/...`` tags as plain data."""
-
-
-def _python_tag(loader: yaml.SafeLoader, suffix: str, node: yaml.Node):
-    """OrderedDict → dict, tuple → list, anything else (a class path, ...) → a string."""
-    if isinstance(node, yaml.SequenceNode):
-        items = loader.construct_sequence(node, deep=True)
-        if suffix == "object/apply:collections.OrderedDict" and items:
-            return {str(k): v for k, v in items[0]}
-        return list(items)
-    if isinstance(node, yaml.MappingNode):
-        return {str(k): v for k, v in loader.construct_mapping(node, deep=True).items()}
-    return f"{suffix}:{loader.construct_scalar(node)}".rstrip(":")
-
-
-_ZooLoader.add_multi_constructor("tag:yaml.org,2002:python/", _python_tag)
-
-
 def zoo_run(checkpoint: Path) -> dict:
     """The rl-zoo files beside ``checkpoint`` (``{}`` if there are none): the env folder
-    name, ``config`` and ``args`` as data (raw text if unreadable) and the ``command``."""
+    name, ``config`` and ``args`` as data and the ``command`` (a line saying why, for a file
+    that cannot be read safely)."""
     for folder in sorted(p for p in checkpoint.parent.iterdir() if p.is_dir()):
         found = {name: folder / name for name in ZOO_FILES if (folder / name).is_file()}
         if not found:
             continue
         run: dict = {"env": folder.name}
         for name, path in found.items():
-            text = path.read_text(errors="replace")
             key = name.split(".")[0]
-            if name.endswith(".yml"):
-                try:
-                    run[key] = yaml.load(text, Loader=_ZooLoader)  # noqa: S506 - a safe loader
-                except yaml.YAMLError:
-                    run[key] = text
-            else:
-                run[key] = text.strip()
+            try:
+                run[key] = read_yaml(path) if name.endswith(".yml") else read_text(path, MAX_YAML_BYTES).strip()
+            except UnsafeFileError as err:
+                run[key] = f"unreadable: {err}"
         return run
     return {}
 

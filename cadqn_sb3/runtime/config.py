@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cadqn_sb3.runtime.limits import check_limits
+from cadqn_sb3.runtime.limits import check_limits, check_magnitudes
 from cadqn_sb3.runtime.robots import MotionLimits
 from cadqn_sb3.runtime.safety import guard_distance
 from cadqn_sb3.runtime.search import SEARCH_RULES
@@ -140,6 +140,7 @@ class MissionConfig:
         for name in ("grid_spacing", "sweep_spacing", "comm_range"):
             if getattr(self, name) is not None:
                 _check_real(self, name, low=0.0, open_low=True)
+        check_magnitudes(self)
         if len(self.area) != 2:
             raise ValueError(f"area must be (width, height) in m, got {self.area!r}")
         for v in self.area:

@@ -30,7 +30,15 @@ MISSION_LIMITS = {
     "steps": 20_000,
     #: points of the coverage sweep, about 2 W H / lane spacing at 1 m apart (32 MB)
     "sweep_points": 2_000_000,
+    #: every length setting (:data:`LENGTHS`), m: twice the largest area's side
+    "length": 10_000.0,
+    #: every speed setting (:data:`SPEEDS`), m/s (the paper's robots: 15)
+    "speed": 100.0,
 }
+#: The settings that are lengths (m) and speeds (m/s), bounded by ``MISSION_LIMITS``.
+LENGTHS = ("cluster_radius", "r_global", "r_local", "swarm_radius", "grid_spacing", "sweep_spacing", "capture_radius",
+           "safety_distance", "noise", "start_size", "comm_range")
+SPEEDS = ("v_max", "search_speed")
 #: Start positions are drawn by dart throwing (``world.start_positions``); a robot's
 #: dart misses with probability at most ``(placed robots) pi s^2 / side^2`` (s: the start
 #: separation). Keeping that at most this much at 1/1.1 of the area's side (the square
@@ -43,6 +51,20 @@ def max_start_robots(side: float, separation: float) -> int:
     """Most robots that :func:`~cadqn_sb3.runtime.world.start_positions` places
     ``separation`` apart inside a square of ``side`` (see :data:`START_MISS_BOUND`)."""
     return 1 + int(START_MISS_BOUND * (side / 1.1) ** 2 / (math.pi * separation**2))
+
+
+def check_magnitudes(cfg: "MissionConfig") -> None:
+    """Raise ``ValueError`` (starting with the field's name) for a length or speed above
+    its bound or a decision period longer than the mission, so that nothing derived from
+    them (counts of steps, nodes or sweep points) can overflow. Called before the checks
+    that combine settings."""
+    for names, unit, bound in ((LENGTHS, "m", MISSION_LIMITS["length"]), (SPEEDS, "m/s", MISSION_LIMITS["speed"])):
+        for name in names:
+            value = getattr(cfg, name)
+            if value is not None and value > bound:
+                raise ValueError(f"{name} must be at most {bound:g} {unit}, got {value:g}")
+    if cfg.decision_period > cfg.time_limit:
+        raise ValueError(f"decision_period must be at most the time limit ({cfg.time_limit:g} s), got {cfg.decision_period:g}")
 
 
 def check_limits(cfg: "MissionConfig") -> None:

@@ -6,15 +6,14 @@ a :class:`TraceRecorder`. It is saved as one ``.npz`` (:func:`save_trace`, read 
 with :func:`load_trace`, never unpickled), re-checked on its own by
 :func:`containment`, and drawn by :mod:`cadqn_sb3.runtime.pictures`.
 
-numpy only (and the package's one atomic writer, :mod:`cadqn_sb3.files`), so a trace
-file can be checked or drawn without the runtime that made it.
+numpy only (and the package's one atomic writer, :mod:`cadqn_sb3.files`, and bounded
+reader, :mod:`cadqn_sb3.safe_files`), so a trace file can be checked or drawn without
+the runtime that made it.
 """
 
 from __future__ import annotations
 
 import os
-import zipfile
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,8 +21,12 @@ from typing import Any
 import numpy as np
 
 from cadqn_sb3.files import atomic_path
+from cadqn_sb3.runtime.limits import MISSION_LIMITS
+from cadqn_sb3.safe_files import UnsafeFileError, read_npz
 
 __all__ = [
+    "MAX_TRACE_BYTES",
+    "MAX_TRACE_ROBOTS",
     "TRACE_KEYS",
     "Trace",
     "TraceRecorder",
@@ -45,6 +48,14 @@ TRACE_KEYS: tuple[str, ...] = (
     "need",
     "initial_need",
 )
+
+#: Most bytes of arrays a trace file may declare: the largest mission's trace (20,001
+#: samples of 100 robots and 1,000 targets, :data:`~cadqn_sb3.runtime.limits.MISSION_LIMITS`)
+#: is about 210 MB.
+MAX_TRACE_BYTES = 256 << 20
+#: Most robots a trace may hold (the mission's bound): the pairwise part of
+#: :func:`containment` grows with N^2.
+MAX_TRACE_ROBOTS = MISSION_LIMITS["n_robots"]
 
 # Time samples per chunk in the pairwise part of ``containment``: bounds its memory to
 # about CHUNK * N * (N - 1) / 2 * 3 floats whatever the mission's length.
@@ -259,38 +270,41 @@ def save_trace(trace: Trace, path: str | Path) -> Path:
 
 
 def load_trace(path: str | Path) -> Trace:
-    """Read a trace written by :func:`save_trace`. Nothing is unpickled
-    (``allow_pickle=False``); ``ValueError`` naming the problem if the file is not a
-    trace: not an ``.npz``, missing or extra keys, an object array, a wrong shape or
-    dtype."""
+    """Read a trace written by :func:`save_trace`. Nothing is unpickled and nothing
+    unbounded is read (:func:`~cadqn_sb3.safe_files.read_npz`: a regular file, at most
+    :data:`MAX_TRACE_BYTES` of arrays as the archive declares them, checked before
+    reading); ``ValueError`` naming the problem if the file is not a trace: not an
+    ``.npz``, missing or extra keys, an object array, a wrong shape or dtype, more than
+    :data:`MAX_TRACE_ROBOTS` robots, a non-finite position or heading."""
     path = Path(path)
+    if not os.path.lexists(path):
+        raise FileNotFoundError(f"{path}: no such trace file")
     try:
-        archive = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
-        raise ValueError(f"{path}: not a trace file (.npz) ({e})") from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise ValueError(f"{path}: not a trace file: expected an .npz archive, got a single array")
-    with archive:
-        keys = set(archive.files)
-        missing = [k for k in TRACE_KEYS if k not in keys]
-        extra = sorted(keys - set(TRACE_KEYS))
-        if missing or extra:
-            parts = ([f"missing keys {missing}"] if missing else []) + ([f"extra keys {extra}"] if extra else [])
-            raise ValueError(f"{path}: not a trace file: {' and '.join(parts)}; expected exactly {list(TRACE_KEYS)}")
-        fields = {}
-        for key in TRACE_KEYS:
-            try:
-                fields[key] = archive[key]
-            except ValueError as e:  # an object array (needs pickle), refused
-                raise ValueError(f"{path}: {key}: cannot be read without unpickling ({e})") from None
-            except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:  # a damaged member
-                raise ValueError(f"{path}: not a trace file: {key} is damaged ({e})") from None
+        fields = read_npz(path, MAX_TRACE_BYTES)
+    except UnsafeFileError as e:
+        raise ValueError(f"not a trace file: {e}") from None
+    keys = set(fields)
+    missing = [k for k in TRACE_KEYS if k not in keys]
+    extra = sorted(keys - set(TRACE_KEYS))
+    if missing or extra:
+        parts = ([f"missing keys {missing}"] if missing else []) + ([f"extra keys {extra}"] if extra else [])
+        raise ValueError(f"{path}: not a trace file: {' and '.join(parts)}; expected exactly {list(TRACE_KEYS)}")
     try:
-        return Trace(**fields)
+        trace = Trace(**fields)
+        _check_values(trace)
     except ValueError as e:
         raise ValueError(f"{path}: {e}") from None
+    return trace
+
+
+def _check_values(trace: Trace) -> None:
+    """Refuse (``ValueError``) a trace with more robots than :data:`MAX_TRACE_ROBOTS` or
+    a non-finite position or heading: what the containment figures cannot check."""
+    if trace.n_robots > MAX_TRACE_ROBOTS:
+        raise ValueError(f"robots: a trace holds at most {MAX_TRACE_ROBOTS} robots (the mission's bound), got {trace.n_robots}")
+    for name in ("robots", "headings", "hale", "targets"):
+        if not np.all(np.isfinite(getattr(trace, name))):
+            raise ValueError(f"{name}: expected finite values, got NaN or infinite ones")
 
 
 def containment(trace: Trace, safety_distance: float = 2.0, box_tolerance: float = 1.0) -> dict[str, float | int]:
@@ -316,6 +330,15 @@ def containment(trace: Trace, safety_distance: float = 2.0, box_tolerance: float
           ``>= safety_distance`` (or not both alive) to ``< safety_distance``; a pair
           already close at the first sample counts once.
     """
+    if not isinstance(trace, Trace):
+        raise ValueError(f"containment: expected a Trace, got a {type(trace).__name__}")
+    for name, value in (("safety_distance", safety_distance), ("box_tolerance", box_tolerance)):
+        if not (isinstance(value, (int, float, np.integer, np.floating)) and np.isfinite(value) and value >= 0):
+            raise ValueError(f"containment: {name} must be a finite distance >= 0 m, got {value!r}")
+    try:
+        _check_values(trace)
+    except ValueError as e:
+        raise ValueError(f"containment: {e}") from None
     robots, alive = trace.robots, trace.alive
     n_samples, n = alive.shape
 

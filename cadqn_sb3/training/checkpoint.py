@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cadqn_sb3.safe_files import UnsafeFileError, open_regular
+
 #: Limits on what an untrusted checkpoint may make us read.
 MAX_DATA_BYTES = 16 << 20
 MAX_POLICY_BYTES = 256 << 20
@@ -131,12 +133,12 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
 
     path = Path(path)
     try:
-        with zipfile.ZipFile(path) as archive:
+        with open_regular(path) as f, zipfile.ZipFile(f) as archive:
             data = json.loads(_read_member(archive, "data", MAX_DATA_BYTES).decode("utf-8"))
             weights = _read_member(archive, "policy.pth", MAX_POLICY_BYTES)
     except (zipfile.BadZipFile, OSError, UnicodeDecodeError, ValueError, RecursionError) as err:
-        if isinstance(err, CheckpointError):
-            raise
+        if isinstance(err, (CheckpointError, UnsafeFileError)):
+            raise CheckpointError(str(err)) from None
         raise CheckpointError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
     if not isinstance(data, dict):
         raise CheckpointError("data is not a JSON object")
@@ -146,7 +148,8 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
         state_dict = th.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - untrusted bytes: torch raises many kinds
         raise CheckpointError(f"policy.pth is not a plain tensor file ({type(err).__name__}: {str(err).splitlines()[0][:200]})") from None
-    first = state_dict.get("q_net.q_net.layer1.weight") if isinstance(state_dict, dict) else None
+    check_finite(state_dict)
+    first = state_dict.get("q_net.q_net.layer1.weight")
     if not isinstance(first, th.Tensor) or first.ndim != 2:
         raise CheckpointError("policy.pth has no q_net.q_net.layer1.weight matrix")
     input_size = int(first.shape[1])
@@ -167,6 +170,34 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     return Checkpoint(policy, observation_space, spaces.Discrete(5), counters["num_timesteps"], counters["seed"])
 
 
+def check_finite(state_dict: object) -> None:
+    """Raise :class:`CheckpointError` unless ``state_dict`` maps names to tensors that
+    are all finite (a network with a NaN or infinite weight answers garbage)."""
+    import torch as th
+
+    if not isinstance(state_dict, dict) or not all(isinstance(v, th.Tensor) for v in state_dict.values()):
+        raise CheckpointError("policy.pth is not a mapping of names to tensors")
+    bad = [name for name, tensor in state_dict.items() if tensor.is_floating_point() and not bool(th.isfinite(tensor).all())]
+    if bad:
+        raise CheckpointError(f"the weights {bad[:4]} hold NaN or infinite values")
+
+
+def with_weights(path: str | Path, state_dict: dict) -> bytes:
+    """The SB3 checkpoint ``path`` (already read by :func:`read_checkpoint`) with its
+    ``policy.pth`` replaced by ``state_dict``: every other member copied as it is, never
+    unpickled, so SB3 loads the result as it loads the original."""
+    import torch as th
+
+    weights = io.BytesIO()
+    th.save(state_dict, weights)
+    out = io.BytesIO()
+    with open_regular(path) as f, zipfile.ZipFile(f) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            blob = weights.getvalue() if info.filename == "policy.pth" else _read_member(src, info.filename, MAX_POLICY_BYTES)
+            dst.writestr(info.filename, blob)
+    return out.getvalue()
+
+
 def load_model(path: Path, trust: bool = False):
     """The checkpoint at ``path``: a :class:`Checkpoint` read without unpickling, or with
     ``trust=True`` SB3's ``DQN`` as ``DQN.load`` gives it. ``ValueError`` in one line."""
@@ -184,6 +215,11 @@ def load_model(path: Path, trust: bool = False):
     from stable_baselines3 import DQN
 
     try:
-        return DQN.load(path, device="cpu")
+        model = DQN.load(path, device="cpu")
     except Exception as err:  # noqa: BLE001 - SB3 raises many kinds on a file it cannot read
         raise ValueError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
+    try:
+        check_finite(model.policy.state_dict())
+    except CheckpointError as err:
+        raise CheckpointError(f"{path}: {err}") from None
+    return model

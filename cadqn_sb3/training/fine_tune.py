@@ -21,7 +21,10 @@ Rounds of
 until the network's own greedy policy is a fixed point of the search. The network stays
 the checkpoint's skip-connection ``ConflictPolicy`` (its outputs now rank the actions
 rather than estimate returns), saved as a normal SB3 ``.zip`` (``best_model.zip``, as
-rl-zoo names a stage's result) beside ``fine_tune.json``, the record of every round.
+rl-zoo names a stage's result: the start checkpoint with its weights replaced) beside
+``fine_tune.json``, the record of every round. The start checkpoint is read without
+unpickling (:func:`~cadqn_sb3.training.checkpoint.read_checkpoint`) unless
+``--trust-checkpoint`` is given.
 """
 
 import argparse
@@ -33,16 +36,22 @@ from pathlib import Path
 
 import numpy as np
 
+from cadqn_sb3.cli.args import OneLineParser, add_trust_checkpoint
 from cadqn_sb3.core import CONFLICT_STATE_SIZE
 from cadqn_sb3.core.observation import network_input_size
 from cadqn_sb3.envs.conflict_board import NODE_MASK
-from cadqn_sb3.files import write_text
+from cadqn_sb3.files import check_output_folder, check_outputs, write_bytes, write_text
 from cadqn_sb3.training.best_response import BestResponseSearch
 from cadqn_sb3.training.exact_play import (
     ROBOT_COUNTS,
     ExactGames,
     decisions_of,
 )
+
+
+PROG = "python -m cadqn_sb3.training.fine_tune"
+#: The files written into ``--folder``: the fine-tuned checkpoint, the record of the rounds.
+OUTPUTS = ("best_model.zip", "fine_tune.json")
 
 
 @dataclass
@@ -185,8 +194,8 @@ def score_line(scores: list[dict]) -> str:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     defaults = FineTuneConfig()
-    parser = argparse.ArgumentParser(prog="python -m cadqn_sb3.training.fine_tune", description=__doc__.splitlines()[0])
-    parser.add_argument("model", type=Path, help="the SB3 checkpoint to start from (e.g. a DQN stage's best_model.zip; loaded with DQN.load, so only one you made)")
+    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("model", type=Path, help="the SB3 checkpoint to start from (e.g. a DQN stage's best_model.zip)")
     parser.add_argument("-f", "--folder", type=Path, required=True, help="where best_model.zip and fine_tune.json go")
     parser.add_argument("--seed", type=int, default=defaults.seed)
     parser.add_argument("--collision-reward", type=float, default=defaults.collision_reward)
@@ -196,6 +205,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--fit-steps", type=int, default=defaults.fit_steps)
     parser.add_argument("--learning-rate", type=float, default=defaults.learning_rate)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar or round lines")
+    add_trust_checkpoint(parser)
     args = parser.parse_args(argv)
     if not args.model.is_file():
         parser.error(f"checkpoint not found: {args.model}")
@@ -205,28 +215,34 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if not (args.learning_rate > 0 and args.collision_reward < 0 and args.seed >= 0):
         parser.error(f"need --learning-rate > 0, --collision-reward < 0 and --seed >= 0, got "
                      f"{args.learning_rate}, {args.collision_reward}, {args.seed}")
+    try:
+        check_output_folder(args.folder, "--folder")
+        check_outputs((("--folder", args.folder / name) for name in OUTPUTS), (("model", args.model),))
+    except ValueError as err:
+        parser.error(str(err))
     return args
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     import torch as th
-    from stable_baselines3 import DQN
+
+    from cadqn_sb3.training.checkpoint import load_model, with_weights
 
     th.set_num_threads(1)
     config = FineTuneConfig(
         args.collision_reward, args.restarts, args.max_sweeps, args.rounds, args.fit_steps, args.learning_rate, args.seed
     )
     try:
-        model = DQN.load(args.model, device="cpu")
+        model = load_model(args.model, trust=args.trust_checkpoint)
         obs_mode_of(model)
-    except (ValueError, KeyError, OSError) as err:
-        print(f"python -m cadqn_sb3.training.fine_tune: {args.model}: {err}", file=sys.stderr)
+    except ValueError as err:
+        message = str(err) if str(err).startswith(str(args.model)) else f"{args.model}: {err}"
+        print(f"{PROG}: error: {message}", file=sys.stderr)
         return 2
     started = time.process_time()
     records = fine_tune(model, config, progress=not args.no_progress)
-    args.folder.mkdir(parents=True, exist_ok=True)
-    model.save(args.folder / "best_model.zip")
+    write_bytes(args.folder / OUTPUTS[0], with_weights(args.model, model.policy.state_dict()))
     report = {
         "start": str(args.model),
         "obs_mode": obs_mode_of(model),
@@ -234,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_seconds": round(time.process_time() - started, 1),
         "rounds": [asdict(r) for r in records],
     }
-    write_text(args.folder / "fine_tune.json", json.dumps(report, indent=2) + "\n")
+    write_text(args.folder / OUTPUTS[1], json.dumps(report, indent=2) + "\n")
     return 0
 
 

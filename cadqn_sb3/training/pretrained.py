@@ -31,6 +31,7 @@ import cadqn_sb3
 import cadqn_sb3.cli
 from cadqn_sb3.files import write_bytes, write_text
 from cadqn_sb3.portable.shipped import SHIPPED
+from cadqn_sb3.safe_files import MAX_JSON_BYTES, UnsafeFileError, read_json, read_text, read_yaml
 
 #: The repository's citation file, the source of the model cards' citation.
 CITATION_FILE = Path(cadqn_sb3.__file__).resolve().parent.parent / "CITATION.cff"
@@ -93,7 +94,7 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int, figures:
         + "), then python -m cadqn_sb3.training.pretrained",
     }
     if policy.fine_tune is not None:
-        provenance["fine_tune"] = json.loads((best / "fine_tune.json").read_text())
+        provenance["fine_tune"] = read_json(best / "fine_tune.json")
     write_text(dest / "provenance.json", json.dumps(provenance, indent=2) + "\n")
     write_model_card(name, out)
     write_zoo_entry(name, out)
@@ -136,12 +137,13 @@ def write_zoo_entry(name: str, out: Path) -> Path:
     return zoo_run(name, out)
 
 
-def _load_yaml(path: Path):
-    """rl-zoo's saved YAML (``OrderedDict`` objects; our own files, read as rl-zoo does)."""
-    import yaml
-
-    with open(path) as f:
-        return dict(yaml.load(f, Loader=yaml.UnsafeLoader) or {})
+def _load_yaml(path: Path) -> dict:
+    """rl-zoo's saved YAML as plain data (its ``OrderedDict`` tags read as dicts, no
+    object ever constructed)."""
+    data = read_yaml(path) or {}
+    if not isinstance(data, dict):
+        raise UnsafeFileError(f"{path}: expected a mapping of settings, got a {type(data).__name__}")
+    return data
 
 
 def _citation() -> tuple[str, str]:
@@ -185,12 +187,12 @@ def model_card(name: str, out: Path) -> str:
 
     src, policy = out / name, SHIPPED[name]
     env_id = ENV_IDS[policy.game]
-    evaluation = json.loads((src / "evaluation.json").read_text())
-    provenance = json.loads((src / "provenance.json").read_text())
+    evaluation = read_json(src / "evaluation.json")
+    provenance = read_json(src / "provenance.json")
     config, args = _load_yaml(src / "config.yml"), _load_yaml(src / "args.yml")
     env_kwargs = args.get("env_kwargs") or config.get("env_kwargs") or {}
-    command = (src / "evaluation.txt").read_text().splitlines()[0].removeprefix("$ ")
-    table = "\n".join((src / "evaluation.txt").read_text().splitlines()[1:]).rstrip()
+    command = read_text(src / "evaluation.txt", MAX_JSON_BYTES).splitlines()[0].removeprefix("$ ")
+    table = "\n".join(read_text(src / "evaluation.txt", MAX_JSON_BYTES).splitlines()[1:]).rstrip()
     meta = {
         "library_name": "stable-baselines3",
         "tags": ["reinforcement-learning", "stable-baselines3", "deep-reinforcement-learning", env_id],
@@ -356,11 +358,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     for name in args.only or SHIPPED:
-        if args.refresh:
-            write_model_card(name, args.out)
-            write_zoo_entry(name, args.out)
-        else:
-            package(name, args.logs, args.out, args.episodes, args.seed, args.figures)
+        try:
+            if args.refresh:
+                write_model_card(name, args.out)
+                write_zoo_entry(name, args.out)
+            else:
+                package(name, args.logs, args.out, args.episodes, args.seed, args.figures)
+        except UnsafeFileError as err:
+            parser.exit(2, f"{parser.prog}: error: {err}\n")
     return 0
 
 
