@@ -101,11 +101,11 @@ def check_output(path: str | Path | None, option: str, *, create_folders: bool =
     what = f"{option}:"
     if path.name in ("", ".", ".."):
         raise ValueError(f"{what} expected a file path, got {str(path)!r}")
+    _check_name(path, what)
     if path.is_dir():
         raise ValueError(f"{what} {str(path)!r} is a folder; give a file path")
     if path.exists() and not path.is_file():
         raise ValueError(f"{what} {str(path)!r} exists and is not a regular file")
-    _check_name(path, what)
     _writable_ancestor(path, what, create_folders)
     return path
 

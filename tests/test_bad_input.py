@@ -9,6 +9,7 @@ memory cap.
 
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -77,6 +78,24 @@ COMMAND_CASES = [
     (["evaluate", "{fifo}.json"], "is not a regular file"),
     (["mission", "--conflict-policy", "{fifo}.json"], "is not a regular file"),
     (["study", "time_vs_robots", "--out", "{fifo_study}"], "time_vs_robots.csv is not a regular file"),
+    # an output over an input, or two outputs at one path: refused before the mission
+    (["mission", *QUICK, "--json", "{policy}", "--conflict-policy", "{policy}"], "is the --conflict-policy input; an output must not overwrite an input"),
+    (["mission", *QUICK, "--png", "{policy_npz}", "--conflict-policy", "{policy}"], "--png: "),
+    (["mission", *QUICK, "--trace", "{policy_npz}", "--free-policy", "{policy}"], "is the --free-policy input"),
+    (["mission", *QUICK, "--json", "{tmp}/x", "--png", "{tmp}/x"], "--png: "),
+    (["mission", *QUICK, "--json", "{tmp}/x", "--trace", "{tmp}/./x"], "is also the --json output; give each output its own path"),
+    (["evaluate", "{policy}", "--episodes", "5", "--json", "{policy}"], "--json: "),
+    # names too long for the file or for the temporary name beside it
+    (["mission", *QUICK, "--json", "{tmp}/" + "n" * 256 + ".json"], "more than the 255 a file name may have"),
+    (["mission", *QUICK, "--png", "{tmp}/a." + "p" * 246], "too long for the temporary name beside it"),
+    # floats whose derived counts overflowed, or that meant nothing
+    (["mission", "--decision-period", "1e308"], "--decision-period must be at most the time limit (300 s), got 1e+308"),
+    (["mission", "--r-global", "1e308"], "--r-global must be at most 10000 m"),
+    (["mission", "--swarm-radius", "1e308"], "--swarm-radius must be at most 10000 m"),
+    (["mission", "--noise", "1e308"], "--noise must be at most 10000 m"),
+    (["mission", "--search-speed", "1e308"], "--search-speed must be at most 100 m/s"),
+    (["mission", "--safety-distance", "1e308"], "--safety-distance must be at most 10000 m"),
+    (["mission", "--planner", "coalition", "--comm-range", "1e308"], "--comm-range must be at most 10000 m"),
 ]
 
 #: Every output option, and a name for it; each gets the three unusable paths of its kind
@@ -116,8 +135,12 @@ def places(tmp_path) -> dict[str, str]:
         os.mkfifo(tmp_path / f"fifo{suffix}")
     (tmp_path / "fifo_study").mkdir()
     os.mkfifo(tmp_path / "fifo_study" / "time_vs_robots.csv")
+    (tmp_path / "P").mkdir()
+    for suffix in (".json", ".npz"):
+        shutil.copy(Path(CONFLICT_POLICY).with_suffix(suffix), tmp_path / "P" / f"policy{suffix}")
     return {"fifo": str(tmp_path / "fifo"), "fifo_study": str(tmp_path / "fifo_study"),"tmp": str(tmp_path), "file": str(tmp_path / "file.txt"), "locked": str(locked_folder(tmp_path)),
-            "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip")}
+            "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip"), "policy": str(tmp_path / "P" / "policy.json"),
+            "policy_npz": str(tmp_path / "P" / "policy.npz")}
 
 
 def run_in_process(argv: list[str], capsys) -> tuple[int, str, str, float]:
@@ -187,6 +210,13 @@ def test_the_real_command_refuses_in_one_line_within_10_s_and_bounded_memory(arg
     assert time.perf_counter() - start < 10
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert expected in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_legal_250_character_output_name_is_written(tmp_path, capsys):
+    path = tmp_path / ("n" * 245 + ".json")
+    code, out, err, _ = run_in_process(["mission", *QUICK, "--json", str(path)], capsys)
+    assert code == 0, err
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
 
 
 def test_games_accepts_no_masked_nodes(tmp_path, capsys):
@@ -283,3 +313,135 @@ def test_a_valid_instance_still_resets_and_a_new_episode_steps_again():
     game = ConflictGame(2)
     game.reset(options={"instance": ConflictInstance(start=(0, 1), targets=((1, 0), (0, 0)))})
     assert game.agents
+
+
+# -- hostile files: YAML, traces, FIFOs, rl-zoo run folders ---------------------------
+
+
+def refresh(out: Path) -> tuple[int, str]:
+    """``python -m cadqn_sb3.training.pretrained --refresh`` on ``out``'s conflict_free policy."""
+    import io
+    from contextlib import redirect_stderr
+
+    from cadqn_sb3.training import pretrained
+
+    err = io.StringIO()
+    with redirect_stderr(err):
+        try:
+            code = pretrained.main(["--refresh", "--out", str(out), "--only", "conflict_free"])
+        except SystemExit as stop:
+            code = stop.code
+    return code, err.getvalue()
+
+
+@pytest.fixture
+def shipped_copy(tmp_path) -> Path:
+    """A copy of the shipped conflict_free policy's folder, as ``--refresh`` reads it."""
+    shutil.copytree(PRETRAINED_DIR / "conflict_free", tmp_path / "out" / "conflict_free")
+    return tmp_path / "out"
+
+
+@pytest.mark.parametrize("config, refused", [
+    ("!!python/object/apply:os.system ['touch {marker}']\n", True),
+    ("batch_size: !!python/object/apply:os.system ['touch {marker}']\n", False),
+    ("!!python/object/new:subprocess.Popen [['touch', '{marker}']]\n", True),
+    ("a: &x [1]\nb: *x\n", True),
+])
+def test_refresh_never_runs_code_from_a_run_folders_yaml(shipped_copy, tmp_path, config, refused):
+    marker = tmp_path / "pwned"
+    (shipped_copy / "conflict_free" / "config.yml").write_text(config.format(marker=marker))
+    code, err = refresh(shipped_copy)
+    assert not marker.exists()
+    if refused:
+        assert code == 2 and err.count("\n") == 1 and "config.yml" in err, err
+    else:  # the tag is read as plain data, never as an object
+        assert code == 0, err
+        assert f"| `batch_size` | `['touch {marker}']` |" in (shipped_copy / "conflict_free" / "README.md").read_text()
+
+
+@pytest.mark.parametrize("name", ["args.yml", "evaluation.json", "provenance.json"])
+def test_refresh_refuses_a_fifo_in_place_of_a_file_at_once(shipped_copy, deadline, name):
+    (shipped_copy / "conflict_free" / name).unlink()
+    os.mkfifo(shipped_copy / "conflict_free" / name)
+    with deadline(10):
+        code, err = refresh(shipped_copy)
+    assert code == 2 and err.count("\n") == 1 and f"{name} is not a regular file" in err, err
+
+
+def test_zoo_enjoy_refuses_in_one_line_without_trust_checkpoint(capsys):
+    from cadqn_sb3.training import zoo
+
+    with pytest.raises(SystemExit) as stop:
+        zoo.main(["enjoy", "--algo", "dqn", "--env", cadqn_sb3.CONFLICT_ENV_ID, "-f", "logs", "--no-render"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1 and "unsafe on untrusted folders" in err and "--trust-checkpoint" in err
+
+
+def small_trace(**changes):
+    from cadqn_sb3.runtime.trace import Trace
+
+    n = changes.pop("n", 2)
+    values = dict(t=np.array([0.0, 0.1]), robots=np.ones((2, n, 2)), headings=np.zeros((2, n)), alive=np.ones((2, n), bool),
+                  hale=np.ones((2, 2)), area=np.array([10.0, 10.0]), swarm_radius=5.0, targets=np.ones((1, 2)),
+                  need=np.ones((2, 1), np.int64), initial_need=np.ones(1, np.int64))
+    values.update(changes)
+    return Trace(**values)
+
+
+@pytest.mark.parametrize("field", ["robots", "headings", "hale", "targets"])
+def test_a_trace_with_non_finite_values_is_refused_by_the_reader_and_by_containment(tmp_path, field):
+    from cadqn_sb3.runtime.trace import containment, load_trace, save_trace
+
+    trace = small_trace()
+    getattr(trace, field).flat[0] = np.nan
+    with pytest.raises(ValueError, match=f"^containment: {field}: expected finite values"):
+        containment(trace)
+    path = save_trace(trace, tmp_path / "t.npz")
+    with pytest.raises(ValueError, match=f"t.npz: {field}: expected finite values"):
+        load_trace(path)
+
+
+def test_a_trace_of_30000_robots_is_refused_by_containment_in_one_line_not_a_memory_error(tmp_path):
+    from cadqn_sb3.runtime.trace import containment, load_trace, save_trace
+
+    trace = small_trace(n=30_000)
+    with pytest.raises(ValueError, match="^containment: robots: a trace holds at most 100 robots .*, got 30000$"):
+        containment(trace)
+    with pytest.raises(ValueError, match="at most 100 robots"):
+        load_trace(save_trace(trace, tmp_path / "t.npz"))
+
+
+def test_an_npz_member_declaring_more_than_it_holds_is_refused_before_it_is_read(tmp_path):
+    """A 200-byte member whose .npy header declares 58 TiB (the trial that ended in MemoryError)."""
+    import io
+    import zipfile
+
+    from cadqn_sb3.runtime.trace import load_trace, save_trace
+
+    path = save_trace(small_trace(), tmp_path / "t.npz")
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (2, 2**41, 2)})
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp_path / "bad.npz", "w") as dst:
+        for name in src.namelist():
+            dst.writestr(name, header.getvalue() + b"\0" * 64 if name == "robots.npy" else src.read(name))
+    with pytest.raises(ValueError, match=r"robots: its header declares shape \(2, 2199023255552, 2\) of float64, more data than"):
+        load_trace(tmp_path / "bad.npz")
+
+
+def test_an_npz_declaring_more_bytes_than_allowed_is_refused_before_any_member_is_read(tmp_path):
+    from cadqn_sb3.runtime.trace import save_trace
+    from cadqn_sb3.safe_files import UnsafeFileError, read_npz
+
+    path = save_trace(small_trace(n=50), tmp_path / "t.npz")
+    with pytest.raises(UnsafeFileError, match=r"declares \d+ bytes of arrays, more than the 1000 allowed"):
+        read_npz(path, 1000)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_load_trace_refuses_what_is_not_a_regular_file_at_once(tmp_path, deadline, kind):
+    from cadqn_sb3.runtime.trace import load_trace
+
+    path = tmp_path / "t.npz"
+    os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
+    with deadline(5), pytest.raises(ValueError, match="t.npz is not a regular file"):
+        load_trace(path)

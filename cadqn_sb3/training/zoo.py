@@ -38,11 +38,13 @@ def main(argv: list[str] | None = None) -> None:
     if not argv or argv[0] not in COMMANDS:
         sys.exit(f"usage: python -m cadqn_sb3.training.zoo {{{'|'.join(COMMANDS)}}} [rl-zoo options] (got {argv[:1]})")
     if argv[0] == "enjoy" and TRUST_FLAG not in argv:
-        sys.exit(
+        print(
             "python -m cadqn_sb3.training.zoo enjoy: error: rl-zoo's enjoy unpickles the run folder's model and "
             "reads its YAML with an unsafe loader, so it can run code from the folder: unsafe on untrusted "
-            f"folders; pass {TRUST_FLAG} for a folder you made or trust"
+            f"folders; pass {TRUST_FLAG} for a folder you made or trust",
+            file=sys.stderr,
         )
+        sys.exit(2)
     register_maskable_ppo()
     sys.argv = [f"rl_zoo3.{argv[0]}", *(a for a in argv[1:] if a != TRUST_FLAG)]
     if argv[0] == "train":
