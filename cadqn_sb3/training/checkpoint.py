@@ -6,9 +6,11 @@ schedules, the policy class, buffers...), so a crafted ``.zip`` runs whatever it
 the policy class from the package's own classes (the class entry must be a bare
 reference to one of them, checked by parsing the pickle's opcodes, not by running
 them), rebuilds the spaces from the network's own input size, and loads the weights
-with ``torch.load(weights_only=True)``. Everything it reads is bounded. What cannot be
-read that way is refused in one line; ``trust=True`` (``--trust-checkpoint``) uses SB3's
-full loader instead, for checkpoints one made oneself.
+with ``torch.load(weights_only=True)``. Everything it reads is bounded, from a regular
+file only (:func:`~cadqn_sb3.safe_files.open_regular`: a FIFO or a device is refused at
+once). What cannot be read that way is refused in one line; ``trust=True``
+(``--trust-checkpoint``) uses SB3's full loader instead, for checkpoints one made
+oneself. Either way, weights that are not all finite are refused.
 """
 
 import base64

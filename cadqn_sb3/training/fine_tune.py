@@ -208,7 +208,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     add_trust_checkpoint(parser)
     args = parser.parse_args(argv)
     if not args.model.is_file():
-        parser.error(f"checkpoint not found: {args.model}")
+        parser.error(f"checkpoint {args.model} is not a regular file" if args.model.exists() else f"checkpoint not found: {args.model}")
     for name in ("restarts", "max_sweeps", "rounds", "fit_steps"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
