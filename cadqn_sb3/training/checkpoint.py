@@ -185,9 +185,9 @@ def check_finite(state_dict: object) -> None:
 
 
 def with_weights(path: str | Path, state_dict: dict) -> bytes:
-    """The SB3 checkpoint ``path`` (already read by :func:`read_checkpoint`) with its
-    ``policy.pth`` replaced by ``state_dict``: every other member copied as it is, never
-    unpickled, so SB3 loads the result as it loads the original."""
+    """The bytes of the SB3 checkpoint ``path`` with its ``policy.pth`` replaced by
+    ``state_dict``: every other member copied as it is (each bounded, never unpickled),
+    so SB3 loads the result as it loads the original."""
     import torch as th
 
     weights = io.BytesIO()
