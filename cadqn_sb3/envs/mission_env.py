@@ -34,7 +34,7 @@ class MissionEnv(gym.Env):
     ## Observation Space
 
     The presented robot's ``SwarmMission`` observation, ``Box(-1, 1, (5 G^2 + 20,))``
-    (fields in :func:`~cadqn_sb3.envs.swarm_mission.observation_fields`).
+    (fields in :func:`~cadqn_sb3.envs.observation_fields`).
 
     ## Reward
 
@@ -50,7 +50,7 @@ class MissionEnv(gym.Env):
     ``robot``: the presented robot's index, or None (drawn each episode).
     ``teammates``: a :data:`MissionTeammates` callable (None: the shipped CA-DQN
     policies; ``set_teammate_policy`` changes it). ``shared_reward``, ``render_mode``
-    (``"rgb_array"``, ``"human"``), ``config`` and every :class:`MissionConfig` field as
+    (``"rgb_array"``, ``"human"``), ``config`` and every :class:`~cadqn_sb3.runtime.MissionConfig` field as
     a keyword, as for ``SwarmMission``.
     """
 

@@ -44,7 +44,7 @@ def observation_fields(grid_size: int) -> dict[str, slice]:
 
 
 def mission_config(config: MissionConfig | None, options: dict) -> MissionConfig:
-    """``config`` (default: :class:`MissionConfig`'s defaults) with ``options`` replacing
+    """``config`` (default: :class:`~cadqn_sb3.runtime.MissionConfig`'s defaults) with ``options`` replacing
     its fields; ``ValueError`` naming an option that is not a mission option."""
     names = {f.name for f in fields(MissionConfig)}
     unknown = sorted(set(options) - names)
@@ -113,7 +113,7 @@ class SwarmMission(ParallelEnv):
 
     ## Arguments
 
-    ``config``: a :class:`MissionConfig`; every field of it can also be given as a
+    ``config``: a :class:`~cadqn_sb3.runtime.MissionConfig`; every field of it can also be given as a
     keyword (``SwarmMission(n_robots=3, safety=False)``) and is checked like
     ``cadqn mission``'s options. ``shared_reward``: the team reward. ``render_mode``:
     ``"rgb_array"`` (the mission picture, as ``cadqn mission --png`` draws it) or

@@ -103,6 +103,7 @@ class CADQNPolicy(DQNPolicy):
     :param architecture: ``"conflict"`` or ``"conflict_free"``.
     :param head: ``"linear"`` or ``"softmax"``.
     :param bias: whether the layers have biases.
+
     Other parameters as :class:`~stable_baselines3.dqn.policies.DQNPolicy`.
     """
 

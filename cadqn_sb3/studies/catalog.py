@@ -54,4 +54,5 @@ _STUDIES: list[Study] = [
     ),
     ConflictStudy(),
 ]
+#: The paper's studies (and two beside them) by name, as ``cadqn study NAME`` takes them.
 STUDIES: dict[str, Study] = {s.name: s for s in _STUDIES}
