@@ -62,7 +62,7 @@ class SwarmMission(ParallelEnv):
     """
     ## Description
 
-    One swarm mission (SPEC §6: N robots, M SRT/MRT targets, the HALE, no communication),
+    One swarm mission (N robots, M SRT/MRT targets, the HALE, no communication),
     one agent per robot (``robot_0`` ... ``robot_{N-1}``). Every ``decision_period`` s
     each operational robot's CA-DQN stack builds its context-aware grid and its
     conflict or conflict-free state from its own sensing; its agent picks one of the

@@ -39,7 +39,7 @@ GRAPHS = {
         ("output", "dense", "layer2", "linear"),
     ),
 }
-#: SPEC §5's "Q-values within 1e-5", read relative to the Q-values' scale: the export
+#: "Q-values within 1e-5" of torch, read relative to the Q-values' scale: the export
 #: accepts a difference from torch of at most ``TOLERANCE * max(1, max|Q|)`` on its probe
 #: inputs (see :func:`agreement_bound` and docs/decisions.md).
 TOLERANCE = 1e-5

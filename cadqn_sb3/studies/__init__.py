@@ -1,4 +1,4 @@
-"""The paper's Monte Carlo studies (SPEC section 7): named specs, a resumable parallel
+"""The paper's Monte Carlo studies: named specs, a resumable parallel
 runner, CSV tables and figures. numpy, scipy, matplotlib and tqdm only, except the
 conflict collision study, which scores policies with the training package's evaluator."""
 

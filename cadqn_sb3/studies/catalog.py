@@ -1,4 +1,4 @@
-"""The paper's studies (SPEC section 7) at the paper's sizes, by name.
+"""The paper's studies at the paper's sizes, by name.
 
 Where the paper leaves a setting open we choose, and ``docs/results.md`` says so: the
 200 x 200 m studies run with a 1200 s time limit (the paper gives none; 3 robots need

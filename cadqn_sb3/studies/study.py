@@ -44,7 +44,7 @@ class Task:
 
 
 class Study(Protocol):
-    """A study of the paper (SPEC section 7).
+    """A study of the paper.
 
     ``describe`` names everything a result depends on (resume checks it); ``run`` executes one task with the worker's ``resources`` (what ``load`` returned,
     loaded once per worker process) and returns the row's result columns; ``summarise``
