@@ -7,7 +7,7 @@ no robot can read its mates' minds), safety layer off, comparison setting (90 x 
 If the oracle's close pairs are no fewer than the inferred goals' ones, the goal signs'
 disagreement is not what brings robots closer than the safety distance, and a conflict
 game retrained on the runtime's information model (uncertain mate goals) cannot buy
-more than the oracle does (docs/runtime.md, "What the mates' goals are worth").
+more than the oracle does (docs/benchmarks.md, "What the mates' goals are worth").
 
     python benchmarks/goal_oracle.py --seeds 20 --robots 3 6 15
 """

@@ -1,4 +1,4 @@
-"""The robot-side install (README, "Robot-side install"): numpy and scipy, then the
+"""The robot-side install (docs/portable.md, "The robot-side install"): numpy and scipy, then the
 cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
 loads a shipped policy with the numpy runner, runs a swarm mission, and finds the
 wheel's zoo_configs."""

@@ -4,7 +4,7 @@ missions per swarm size with the shipped policies: the same missions
 
 Targets this runtime meets are asserted; the ones it misses are asserted too, marked
 ``xfail(strict=True)`` with the measured figure, so a change that meets one shows up as
-an unexpected pass (docs/runtime.md, "Measured results")."""
+an unexpected pass (docs/benchmarks.md, "Mission targets")."""
 
 from dataclasses import replace
 from functools import cache
@@ -54,7 +54,7 @@ def test_board_mates_agree_on_the_nodes(n_robots):
     assert same / pairs >= 0.95
 
 
-MISSED = "missed: measured in docs/runtime.md, Measured results"
+MISSED = "missed: measured in docs/benchmarks.md, Mission targets"
 
 
 @pytest.mark.slow

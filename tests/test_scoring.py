@@ -2,7 +2,7 @@
 EvalCallback on envs whose teammates SelfPlayCallback put on the network) scores exactly
 what ``cadqn evaluate`` scores — every robot greedy on the policy — while an env left
 with its default teammates (what ``rl_zoo3.enjoy`` plays) scores the presented robot
-beside the exact solver's plan, a different number (see README, "Which number")."""
+beside the exact solver's plan, a different number (see docs/scoring.md, "Which number")."""
 
 import itertools
 from pathlib import Path

@@ -74,7 +74,7 @@ def test_record_video_without_the_plugin_imported_fails_as_rl_zoo_has_no_gym_pac
 
 
 def test_record_video_through_the_documented_import_route_writes_a_video(free_run):
-    assert f'python -c "{RECORD_VIDEO[2]}"' in (ROOT / "README.md").read_text()  # the route the README gives
+    assert f'python -c "{RECORD_VIDEO[2]}"' in (ROOT / "docs" / "training.md").read_text()  # the route the docs give
     ok([*RECORD_VIDEO, "--algo", "dqn", "--env", FREE, "-f", "logs", "--exp-id", "1", "-n", "40", "-o", "videos"],
        free_run)
     (video,) = (free_run / "videos").glob("*.mp4")

@@ -5,7 +5,7 @@ from collections import deque
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-#: The scalars this callback writes (documented in the README).
+#: The scalars this callback writes (documented in docs/training.md, "TensorBoard").
 TAGS = {
     "mean_return": "cadqn/mean_return_100",
     "success_rate": "cadqn/success_rate_100",
