@@ -56,7 +56,7 @@ need it): the target its own allocation gave that neighbour, else the same searc
 it takes itself (the swarm searches together).
 """
 
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 from itertools import pairwise
@@ -85,7 +85,7 @@ from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.scenario import Scenario, identify
 from cadqn_sb3.runtime.config import CLEARANCE_MARGIN, LEAD_ROOM
 from cadqn_sb3.runtime.hale import HALE_GAIN
-from cadqn_sb3.runtime.search import Pursuits, Sweep, SwarmLead, reach_route, spread_node, unit
+from cadqn_sb3.runtime.search import SPREAD_NODES, Pursuits, Sweep, SwarmLead, formation_node, reach_route, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
 #: The HALE passes a point of the swarm's route when it comes this close, m (or a third
@@ -282,7 +282,7 @@ class CadqnPlanner:
             return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets.index(j)]).T)))]
 
         goals: dict[int, tuple[int, int]] = {}
-        own_goals, spread = self._own_goals, cfg.search == "spread"
+        own_goals = self._own_goals
 
         def goal_of(r: int) -> tuple[int, int]:
             if r not in goals:
@@ -292,16 +292,15 @@ class CadqnPlanner:
                     goals[r] = target_cell(choice[r])
                 elif r == k and k in self._pursuit:  # toward a target beside the swarm
                     goals[r] = cell[int(np.argmin(np.hypot(*(lattice.positions - self._pursuit[k]).T)))]
-                elif spread and r == k:
-                    goals[r] = spread_node(lattice.cells, np.array([cells[i] for i in nb_ids]).reshape(-1, 2), own)
-                else:  # searching: the grid carries it; it closes in toward the grid's centre
-                    goals[r] = gather_node(cells[r], occupied, exists, centre)
+                else:  # searching: the grid carries it; it keeps its place in the formation
+                    others = [c for q, c in cells.items() if q != r]
+                    goals[r] = formation_node(cells[r], others, exists, centre, spread_apart)
             return goals[r]
 
         in_order = sorted(ids)
-        occupied = set(cells.values())
         exists = lattice.shape.numbers.__contains__
         centre = (cfg.grid_size - 1) / 2
+        spread_apart = SPREAD_NODES if cfg.search == "spread" else 0.0
 
         def verdict_of(r: int) -> Scenario:
             """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
@@ -526,26 +525,6 @@ def board_pairs(plans: dict[int, dict | None]) -> Iterator[tuple[int, dict, int,
             mate = plans.get(m)
             if mate is not None:
                 yield k, plan, m, mate
-
-
-def gather_node(own: tuple[int, int], occupied: set[tuple[int, int]], exists: Callable[[tuple[int, int]], bool], centre: float) -> tuple[int, int]:
-    """A searching robot's target node: of the nodes next to ``own`` (8-way) that exist
-    and that no sensed robot holds, the one nearest the grid's centre cell ``(centre,
-    centre)`` if it is nearer than ``own`` (ties in the order of :data:`_AROUND`); else
-    ``own``. The formation closes in around the centre, so the robots' centroid, which
-    the HALE follows, stays where the swarm's lead puts the grid."""
-    x, y = own
-    best, best_d = own, (x - centre) ** 2 + (y - centre) ** 2
-    for dx, dy in _AROUND:
-        node = (x + dx, y + dy)
-        d = (node[0] - centre) ** 2 + (node[1] - centre) ** 2
-        if d < best_d - 1e-9 and exists(node) and node not in occupied:
-            best, best_d = node, d
-    return best
-
-
-#: The eight nodes around a node, as offsets: the four moves first, then the diagonals.
-_AROUND = ((-1, 0), (0, -1), (1, 0), (0, 1), (-1, -1), (1, -1), (1, 1), (-1, 1))
 
 
 def goal_signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:

@@ -26,6 +26,7 @@ carries it along the route alike.
 """
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -92,19 +93,38 @@ class Sweep:
         return self.path[(self.progress + self.lookahead) % len(self.path)]
 
 
-def spread_node(cells: np.ndarray, neighbour_cells: np.ndarray, own: tuple[int, int]) -> tuple[int, int]:
-    """The paper's rule, taken one node at a time: among ``own`` and the nodes next to it
-    (8-way), the one maximising the distance to the nearest sensed neighbour (grid units),
-    ties to ``own``, then to the lowest index; ``own`` when no neighbour is sensed. The
-    robots spread step by step and settle where no step takes them further from their
-    neighbours (a jump to the grid's far corner would cross the formation)."""
-    if len(neighbour_cells) == 0:
-        return own
-    step = np.abs(cells - np.asarray(own)).max(axis=1)
-    near = cells[step <= 1]
-    d = np.hypot(*(near[:, None, :] - neighbour_cells[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-    best = np.lexsort((step[step <= 1], -np.round(d, 9)))[0]
-    return int(near[best, 0]), int(near[best, 1])
+#: How far apart, in grid nodes, the ``spread`` rule keeps a robot from its nearest
+#: sensed neighbour before it closes in toward the grid's centre.
+SPREAD_NODES = 2.0
+#: The eight nodes around a node, as offsets: the four moves first, then the diagonals.
+AROUND = ((-1, 0), (0, -1), (1, 0), (0, 1), (-1, -1), (1, -1), (1, 1), (-1, 1))
+
+
+def formation_node(
+    own: tuple[int, int], neighbours: list[tuple[int, int]], exists: Callable[[tuple[int, int]], bool], centre: float, spread: float = 0.0
+) -> tuple[int, int]:
+    """A searching robot's target node: of ``own`` and the nodes around it (8-way) that
+    exist and no sensed neighbour holds, the one furthest from its nearest neighbour up
+    to ``spread`` nodes, then nearest the grid's centre cell ``(centre, centre)``; ties to
+    ``own``, then in the order of :data:`AROUND`. With ``spread = 0`` (the ``coverage``
+    rule) the formation closes in around the centre; with ``SPREAD_NODES`` (the paper's
+    ``spread``: "a target node away from the neighbouring robots") robots first move
+    apart, one node at a time. Either way the formation stays centred where the swarm's
+    lead puts the grid, so the HALE, which follows the robots' centroid, moves with it."""
+    held = set(neighbours)
+
+    def score(node: tuple[int, int]) -> tuple[float, float]:
+        apart = min((math.hypot(node[0] - x, node[1] - y) for x, y in neighbours), default=spread)
+        return min(apart, spread), -math.hypot(node[0] - centre, node[1] - centre)
+
+    best, best_score = own, score(own)
+    for dx, dy in AROUND:
+        node = (own[0] + dx, own[1] + dy)
+        if node not in held and exists(node):
+            (apart, near), (best_apart, best_near) = score(node), best_score
+            if apart > best_apart + 1e-9 or (apart > best_apart - 1e-9 and near > best_near + 1e-9):
+                best, best_score = node, (apart, near)
+    return best
 
 
 #: How far inside the swarm box's edge every point of the area comes as the swarm
