@@ -11,7 +11,7 @@ _EXPORTS = {
     "EpisodeMetricsCallback": "cadqn_sb3.training.metrics",
     "MaskedDictReplayBuffer": "cadqn_sb3.training.replay_buffer",
     "relabel_forbidden": "cadqn_sb3.training.replay_buffer",
-    "LiveNetworkTeammates": "cadqn_sb3.training.self_play",
+    "LiveNetworkTeammates": "cadqn_sb3.training.teammates",
     "SelfPlayCallback": "cadqn_sb3.training.self_play",
     "SelfPlayVecEnv": "cadqn_sb3.training.self_play_vec_env",
 }

@@ -1,13 +1,10 @@
 """Self-play with vectorised envs: every env's teammates in one forward pass of the live network."""
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-if TYPE_CHECKING:
-    from cadqn_sb3.training.self_play import LiveNetworkTeammates
+from cadqn_sb3.training.teammates import LiveNetworkTeammates
 
 
 class SelfPlayVecEnv(VecEnvWrapper):
@@ -26,10 +23,10 @@ class SelfPlayVecEnv(VecEnvWrapper):
 
     def __init__(self, venv: VecEnv):
         super().__init__(venv)
-        self.teammates: "LiveNetworkTeammates | None" = None
+        self.teammates: LiveNetworkTeammates | None = None
         self._games: list = []
 
-    def set_teammate_policy(self, teammates: "LiveNetworkTeammates | None") -> None:
+    def set_teammate_policy(self, teammates: LiveNetworkTeammates | None) -> None:
         """Play every env's teammates with ``teammates`` from the next step on (None: the
         envs' own teammate policies). Needs in-process envs (a ``DummyVecEnv`` below)."""
         base = self.venv
