@@ -7,8 +7,11 @@ PY := $(VENV)/bin/python
 CONSTRAINTS ?= constraints/cpu.txt
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
+# What `make lint` checks: the paths whose findings are fixed. The package and the
+# mission benchmarks join when theirs are; then this is `.`.
+LINT_PATHS ?= tests scripts examples $(filter-out benchmarks/mission_%.py,$(wildcard benchmarks/*.py))
 
-.PHONY: install demo test test-slow train bench clean
+.PHONY: install demo test test-slow lint train bench clean
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,11 +24,17 @@ demo: $(STAMP)
 	mkdir -p out/demo
 	$(VENV)/bin/cadqn mission --robots 6 --targets 15 --seed 1 --png out/demo/mission.png --json out/demo/mission.json
 
+# the fast default suite, with the reason of every skip
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q $(PYTEST_ARGS)
+	$(PY) -m pytest -n 2 -q -rs $(PYTEST_ARGS)
 
+# the rest: rl-zoo training, fine-tuning, Ray, wheel builds, full-size studies
 test-slow: $(STAMP)
-	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
+	$(PY) -m pytest -n 2 -q -rs -m slow $(PYTEST_ARGS)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/ruff format --check $(LINT_PATHS)
 
 train: $(STAMP)
 	PY=$(PY) bash scripts/train_curriculum.sh

@@ -47,7 +47,20 @@ from cadqn_sb3.runtime.context_grid import build_lattice
 from cadqn_sb3.runtime.policies import load_policy_pair
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0, safety=False)
-CLASSES = ("start", "unplanned", "unsensed", "target", "target-both", "policy", "disagree", "one-sided", "free", "follow", "off-node", "motion")
+CLASSES = (
+    "start",
+    "unplanned",
+    "unsensed",
+    "target",
+    "target-both",
+    "policy",
+    "disagree",
+    "one-sided",
+    "free",
+    "follow",
+    "off-node",
+    "motion",
+)
 #: Onsets before this time count as ``start``, s.
 START_TIME = 3.0
 #: A robot this far from its node at a decision is off its node, m.
@@ -110,10 +123,19 @@ def snapshot(cfg: MissionConfig, planner: CadqnPlanner, obs, commands) -> dict:
     mem = planner.beliefs
     inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
     busy = (mem.known & (mem.need > 0) & inside).any(axis=1)
-    return {"plans": plans, "near": obs.near.copy(), "relative": np.asarray(commands.relative).copy(), "cells": cells, "off": off, "busy": busy}
+    return {
+        "plans": plans,
+        "near": obs.near.copy(),
+        "relative": np.asarray(commands.relative).copy(),
+        "cells": cells,
+        "off": off,
+        "busy": busy,
+    }
 
 
-def run(cfg: MissionConfig, seed: int, policies, mate_goals: str = "inferred") -> tuple[list[tuple[str, str, float, int, int]], dict]:
+def run(
+    cfg: MissionConfig, seed: int, policies, mate_goals: str = "inferred"
+) -> tuple[list[tuple[str, str, float, int, int]], dict]:
     """Close-pair onsets of one mission as (class, phase, time, i, j), and its summary."""
     planner = CadqnPlanner(policies, mate_goals=mate_goals)
     mission = Mission(cfg, planner)
@@ -132,7 +154,7 @@ def run(cfg: MissionConfig, seed: int, policies, mate_goals: str = "inferred") -
         d = np.hypot(*(pos[None] - pos[:, None]).transpose(2, 0, 1))
         now = (d < cfg.safety_distance) & alive[:, None] & alive[None, :]
         np.fill_diagonal(now, False)
-        for i, j in zip(*np.nonzero(np.triu(now & ~close))):
+        for i, j in zip(*np.nonzero(np.triu(now & ~close)), strict=True):
             phase = "target" if snap["busy"][i] or snap["busy"][j] else "search"
             onsets.append((classify(snap, int(i), int(j), mission.time), phase, mission.time, int(i), int(j)))
         close = now
@@ -146,12 +168,21 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=10, help="missions per swarm size (seeds 0..N-1)")
     p.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes")
     p.add_argument("--right-of-way", default=BASE.right_of_way, choices=RIGHT_OF_WAY)
-    p.add_argument("--mate-goals", default="inferred", choices=MATE_GOALS, help="the mates' goals a robot reads: inferred (default) or the oracle diagnostic (benchmarks/goal_oracle.py)")
+    p.add_argument(
+        "--mate-goals",
+        default="inferred",
+        choices=MATE_GOALS,
+        help="the mates' goals a robot reads: inferred (default) or the oracle diagnostic (benchmarks/goal_oracle.py)",
+    )
     p.add_argument("--json", type=Path, default=None, help="write every onset here")
     a = p.parse_args()
     policies = load_policy_pair()
     out = {}
-    print("robots | missions | complete % | mean time s | close pairs / mission | " + " | ".join(CLASSES) + " | search | target phase")
+    print(
+        "robots | missions | complete % | mean time s | close pairs / mission | "
+        + " | ".join(CLASSES)
+        + " | search | target phase"
+    )
     for n in a.robots:
         cfg = replace(BASE, n_robots=n, right_of_way=a.right_of_way)
         onsets, runs = [], []
@@ -163,8 +194,11 @@ def main() -> None:
         by_phase = Counter(o[2] for o in onsets)
         complete = 100 * np.mean([r["success"] for r in runs])
         mean_time = np.mean([r["time"] for r in runs])
-        print(f"{n} | {a.seeds} | {complete:.0f} | {mean_time:.1f} | {len(onsets) / a.seeds:.2f} | "
-              + " | ".join(str(by_class[c]) for c in CLASSES) + f" | {by_phase['search']} | {by_phase['target']}")
+        print(
+            f"{n} | {a.seeds} | {complete:.0f} | {mean_time:.1f} | {len(onsets) / a.seeds:.2f} | "
+            + " | ".join(str(by_class[c]) for c in CLASSES)
+            + f" | {by_phase['search']} | {by_phase['target']}"
+        )
         out[n] = {"runs": runs, "onsets": onsets}
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)

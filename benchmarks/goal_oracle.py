@@ -20,11 +20,11 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
+from mission_rows import row_options, run_rows  # noqa: E402
 
 from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission  # noqa: E402
 from cadqn_sb3.runtime.cadqn_planner import MATE_GOALS  # noqa: E402
 from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
-from mission_rows import row_options, run_rows  # noqa: E402
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0, safety=False)
 
@@ -34,8 +34,13 @@ def one(args: tuple[str, int, int]) -> dict:
     mate_goals, n, seed = args
     result = run_mission(replace(BASE, n_robots=n), CadqnPlanner(load_policy_pair(), mate_goals=mate_goals), seed)
     d = result.diagnostics
-    return {"success": result.success, "time": result.time, "close": result.collisions,
-            "signs": d["state_agreement_signs"], "boards": d["state_agreement_boards"]}
+    return {
+        "success": result.success,
+        "time": result.time,
+        "close": result.collisions,
+        "signs": d["state_agreement_signs"],
+        "boards": d["state_agreement_boards"],
+    }
 
 
 def share(rows: list[dict], key: str) -> float:
@@ -46,10 +51,15 @@ def share(rows: list[dict], key: str) -> float:
 def main() -> int:
     args = row_options(__doc__.splitlines()[0])
     rows = [(mode, n) for n in args.robots for mode in MATE_GOALS]
-    print("mate goals | robots | missions | complete % | mean time s | close pairs / mission | goal signs agree % | same board %")
-    for (mode, n), rs in zip(rows, run_rows(one, rows, args.seeds, args.workers)):
-        print(f"{mode} | {n} | {len(rs)} | {100 * np.mean([r['success'] for r in rs]):.0f} | {np.mean([r['time'] for r in rs]):.1f} | "
-              f"{np.mean([r['close'] for r in rs]):.2f} | {share(rs, 'signs'):.1f} | {share(rs, 'boards'):.1f}")
+    print(
+        "mate goals | robots | missions | complete % | mean time s | close pairs / mission | goal signs agree % | same board %"
+    )
+    for (mode, n), rs in zip(rows, run_rows(one, rows, args.seeds, args.workers), strict=True):
+        print(
+            f"{mode} | {n} | {len(rs)} | {100 * np.mean([r['success'] for r in rs]):.0f} | "
+            f"{np.mean([r['time'] for r in rs]):.1f} | {np.mean([r['close'] for r in rs]):.2f} | "
+            f"{share(rs, 'signs'):.1f} | {share(rs, 'boards'):.1f}"
+        )
     return 0
 
 

@@ -38,7 +38,12 @@ def measure(cfg: MissionConfig, seeds: int, policies) -> dict:
             (search if searching else busy).append(float(np.hypot(*mission.hale.velocity)))
             if searching:
                 lead.append(float(np.hypot(*(mission.robots.position.mean(axis=0) - mission.hale.position))))
-    return {"search_share": len(search) / (len(search) + len(busy)), "search_speed": np.mean(search), "busy_speed": np.mean(busy), "lead": np.mean(lead)}
+    return {
+        "search_share": len(search) / (len(search) + len(busy)),
+        "search_speed": np.mean(search),
+        "busy_speed": np.mean(busy),
+        "lead": np.mean(lead),
+    }
 
 
 def main() -> None:

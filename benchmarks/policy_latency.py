@@ -5,7 +5,7 @@ process: the exported policy through ``portable.Policy.act``, the ONNX model thr
 onnxruntime (network input, run, masked argmax) and the SB3 checkpoint through
 ``model.predict(obs, deterministic=True)``. Each is timed call by call over many
 repetitions, in interleaved rounds so that machine noise hits all alike; the table gives
-median times and the ratio to SB3. Target (SPEC §9): runner, one decision <= 0.1 x SB3.
+median times and the ratio to SB3. Target: runner, one decision <= 0.1 x SB3.
 
     python benchmarks/policy_latency.py                  # an untrained model built here
     python benchmarks/policy_latency.py --checkpoint logs/dqn/CADQN-Conflict-v0_1/CADQN-Conflict-v0.zip
@@ -53,8 +53,12 @@ def call_times(fn: Callable[[], object], repeats: int) -> list[float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkpoint", type=Path, help="an SB3 .zip of a CA-DQN conflict policy (default: untrained, built here)")
-    parser.add_argument("--obs-mode", choices=("paper", "extended"), default="extended", help="for the built model (default: extended)")
+    parser.add_argument(
+        "--checkpoint", type=Path, help="an SB3 .zip of a CA-DQN conflict policy (default: untrained, built here)"
+    )
+    parser.add_argument(
+        "--obs-mode", choices=("paper", "extended"), default="extended", help="for the built model (default: extended)"
+    )
     parser.add_argument("--repeats", type=int, default=2000, help="timed calls per method and size, in total (default: 2000)")
     parser.add_argument("--rounds", type=int, default=10, help="interleaved rounds the calls are split into (default: 10)")
     parser.add_argument("--batch", type=int, default=64, help="robots decided in one batched call (default: 64)")
@@ -62,10 +66,10 @@ def main(argv: list[str] | None = None) -> int:
 
     from stable_baselines3 import DQN
 
+    from cadqn_sb3 import portable
     from cadqn_sb3.core.observation import network_input
     from cadqn_sb3.export import export_checkpoint
     from cadqn_sb3.export.onnx_export import INPUT_NAME, onnx_session
-    from cadqn_sb3 import portable
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

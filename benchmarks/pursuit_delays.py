@@ -21,11 +21,11 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
+from mission_rows import row_options, run_rows  # noqa: E402
 
 from cadqn_sb3.planners import USES_POLICIES, make_planner  # noqa: E402
 from cadqn_sb3.runtime import Mission, MissionConfig  # noqa: E402
 from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
-from mission_rows import row_options, run_rows  # noqa: E402
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 #: A target entering the box this long after its first sighting counts as ``late``, s.
@@ -56,7 +56,14 @@ def one(args: tuple[str, int, int]) -> dict:
     result = mission.result()
     # decisions after the last first sighting at which no live target lay inside the box
     idle = cfg.decision_period * np.count_nonzero(np.array(box_empty) >= np.nanmax(seen))
-    return {"seen": seen, "in_box": in_box, "neutralised": result.neutralised_at, "time": result.time, "success": result.success, "box_empty": idle}
+    return {
+        "seen": seen,
+        "in_box": in_box,
+        "neutralised": result.neutralised_at,
+        "time": result.time,
+        "success": result.success,
+        "box_empty": idle,
+    }
 
 
 def summary(missions: list[dict]) -> str:
@@ -69,16 +76,21 @@ def summary(missions: list[dict]) -> str:
     after_last = np.mean([m["time"] - np.nanmax(m["seen"]) for m in missions])
     box = "-" if late is None else f"{np.nanmean(entered):.1f} | {late} of {len(seen)}"
     empty = "-" if late is None else f"{np.mean([m['box_empty'] for m in missions]):.1f}"
-    return (f"{100 * np.mean([m['success'] for m in missions]):.0f} | {np.mean([m['time'] for m in missions]):.1f} | "
-            f"{np.mean([np.nanmax(m['seen']) for m in missions]):.1f} | {after_last:.1f} | {empty} | {np.nanmean(done - seen):.1f} | {box}")
+    return (
+        f"{100 * np.mean([m['success'] for m in missions]):.0f} | {np.mean([m['time'] for m in missions]):.1f} | "
+        f"{np.mean([np.nanmax(m['seen']) for m in missions]):.1f} | {after_last:.1f} | {empty} | "
+        f"{np.nanmean(done - seen):.1f} | {box}"
+    )
 
 
 def main() -> int:
     args = row_options(__doc__.splitlines()[0])
     rows = [(planner, n) for n in args.robots for planner in ("cadqn", "coalition")]
-    print("planner | robots | complete % | mean time s | last target first seen, s | time after it, s | of it, no live target in the box, s | "
-          "seen -> neutralised, s | seen -> in box, s | in box > 20 s after seen")
-    for (planner, n), missions in zip(rows, run_rows(one, rows, args.seeds, args.workers)):
+    print(
+        "planner | robots | complete % | mean time s | last target first seen, s | time after it, s | "
+        "of it, no live target in the box, s | seen -> neutralised, s | seen -> in box, s | in box > 20 s after seen"
+    )
+    for (planner, n), missions in zip(rows, run_rows(one, rows, args.seeds, args.workers), strict=True):
         print(f"{planner} | {n} | " + summary(missions))
     return 0
 

@@ -27,11 +27,12 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from collections import Counter  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
+from mission_rows import row_options, run_rows  # noqa: E402
+
 from cadqn_sb3.planners import make_planner  # noqa: E402
 from cadqn_sb3.runtime import Mission, MissionConfig  # noqa: E402
 from cadqn_sb3.runtime.cadqn_planner import board_pairs, goal_signs  # noqa: E402
 from cadqn_sb3.runtime.policies import load_policy_pair  # noqa: E402
-from mission_rows import row_options, run_rows  # noqa: E402
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 CLASSES = ("allocation", "same target", "search, pursuits differ", "search, same goal")
@@ -57,7 +58,7 @@ def one(args: tuple[str, int, int]) -> Counter:
             mission.command(planner.commands(obs, plans, planner.act(plans)))
             # an allocation of this decision replaces the robot's dict; one left in place
             # is an earlier decision's (the robot had no target in the box to allocate)
-            waiting = [now if now is not old else {} for now, old in zip(planner.beliefs.waiting, before)]
+            waiting = [now if now is not old else {} for now, old in zip(planner.beliefs.waiting, before, strict=True)]
             pursuing = planner.search.pursuing.tolist()
             for k, plan, m, mate in board_pairs(plans):
                 cell, goal = plan["board"][m]
@@ -82,10 +83,10 @@ def main() -> int:
     args = row_options(__doc__.splitlines()[0])
     rows = [("cadqn", n) for n in args.robots]
     print("robots | board pairs | signs agree % | " + " | ".join(f"{c} %" for c in CLASSES))
-    for (_, n), missions in zip(rows, run_rows(one, rows, args.seeds, args.workers)):
+    for (_, n), missions in zip(rows, run_rows(one, rows, args.seeds, args.workers), strict=True):
         total = sum(missions, Counter())
-        share = lambda key: 100 * total[key] / max(total["pairs"], 1)  # noqa: E731
-        print(f"{n} | {total['pairs']} | {share('agree'):.1f} | " + " | ".join(f"{share(c):.1f}" for c in CLASSES))
+        shares = [100 * total[key] / max(total["pairs"], 1) for key in ("agree", *CLASSES)]
+        print(f"{n} | {total['pairs']} | " + " | ".join(f"{share:.1f}" for share in shares))
     return 0
 
 

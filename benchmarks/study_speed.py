@@ -37,7 +37,7 @@ def loader(kind: str) -> partial:
     """The shipped policies, or the tests' greedy double."""
     if kind == "double":
         sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-        from test_studies_doubles import double_pair
+        from doubles import double_pair
 
         return partial(double_pair, "extended", "default")
     return partial(load_policy_pair, "extended", "default")
@@ -46,10 +46,18 @@ def loader(kind: str) -> partial:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=4, help=f"runs per swarm size, 1..{FULL_RUNS} (default: 4)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help=f"worker processes (default: {os.cpu_count()})")
-    parser.add_argument("--policies", choices=("shipped", "double"), default="shipped", help="policies to run (default: shipped)")
+    parser.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help=f"worker processes (default: {os.cpu_count()})"
+    )
+    parser.add_argument(
+        "--policies", choices=("shipped", "double"), default="shipped", help="policies to run (default: shipped)"
+    )
     parser.add_argument("--out", type=Path, default=None, help="keep the tables in this new folder (default: a temporary one)")
-    parser.add_argument("--compare-ray", action="store_true", help="also run the same study on a local Ray (--executor ray) and report the ratio")
+    parser.add_argument(
+        "--compare-ray",
+        action="store_true",
+        help="also run the same study on a local Ray (--executor ray) and report the ratio",
+    )
     args = parser.parse_args()
     if not 1 <= args.runs <= FULL_RUNS:
         parser.error(f"--runs must be 1..{FULL_RUNS}, got {args.runs}")
@@ -75,11 +83,16 @@ def main() -> int:
     n_settings = len(study.settings())
     full = t_start + (t_runs - t_start) * FULL_RUNS / args.runs
     print(f"policies: {args.policies}; {args.workers} workers on {os.cpu_count()} cores")
-    print(f"measured: {n_settings} sizes x {args.runs} runs = {n_settings * args.runs} missions in {t_runs:.1f} s wall "
-          f"({(t_runs - t_start) / (n_settings * args.runs):.2f} s per mission per pool)")
+    print(
+        f"measured: {n_settings} sizes x {args.runs} runs = {n_settings * args.runs} missions in {t_runs:.1f} s wall "
+        f"({(t_runs - t_start) / (n_settings * args.runs):.2f} s per mission per pool)"
+    )
     print(f"fixed cost (a call with nothing to run): T_start = {t_start:.1f} s")
-    print(f"full study ({n_settings} x {FULL_RUNS}): T_full = {t_start:.1f} + ({t_runs:.1f} - {t_start:.1f}) x {FULL_RUNS}/{args.runs} "
-          f"= {full:.0f} s = {full / 60:.1f} min (target < 15 min)")
+    print(
+        f"full study ({n_settings} x {FULL_RUNS}): "
+        f"T_full = {t_start:.1f} + ({t_runs:.1f} - {t_start:.1f}) x {FULL_RUNS}/{args.runs} = {full:.0f} s "
+        f"= {full / 60:.1f} min (target < 15 min)"
+    )
     print("summary per swarm size:")
     print("\n".join("  " + line for line in summary))
     if args.compare_ray:
@@ -88,7 +101,9 @@ def main() -> int:
             on_ray = run_study(study, args.runs, 0, Path(tmp), args.workers, load, progress=False, executor="ray")
             t_ray = time.perf_counter() - t0
             same = on_ray.table.read_bytes() == local_csv
-        print(f"ray: {t_ray:.1f} s wall vs local pool {t_runs:.1f} s: {t_ray / t_runs:.2f}x (target <= 1.3x); same CSV: {same}")
+        print(
+            f"ray: {t_ray:.1f} s wall vs local pool {t_runs:.1f} s: {t_ray / t_runs:.2f}x (target <= 1.3x); same CSV: {same}"
+        )
     return 0
 
 

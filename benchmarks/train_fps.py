@@ -28,9 +28,15 @@ from cadqn_sb3.policies import ConflictPolicy
 from cadqn_sb3.training import MaskedDictReplayBuffer, SelfPlayCallback, SelfPlayVecEnv
 
 SETTINGS = dict(
-    learning_rate=1e-3, buffer_size=50_000, learning_starts=500, batch_size=64, gamma=0.9,
-    target_update_interval=500, exploration_fraction=0.3,
-    exploration_final_eps=0.05, policy_kwargs=dict(net_arch=[64, 64, 64, 64]),
+    learning_rate=1e-3,
+    buffer_size=50_000,
+    learning_starts=500,
+    batch_size=64,
+    gamma=0.9,
+    target_update_interval=500,
+    exploration_fraction=0.3,
+    exploration_final_eps=0.05,
+    policy_kwargs=dict(net_arch=[64, 64, 64, 64]),
 )
 #: Transitions per gradient step, whatever the number of envs.
 TRANSITIONS_PER_GRADIENT_STEP = 4
@@ -68,8 +74,15 @@ def make_envs(name: str, n_envs: int) -> VecEnv:
 
 
 def steps_per_second(env: VecEnv, steps: int, self_play: bool) -> float:
-    model = DQN(ConflictPolicy, env, replay_buffer_class=MaskedDictReplayBuffer, seed=0, device="cpu",
-                **SETTINGS, **schedule(env.num_envs))
+    model = DQN(
+        ConflictPolicy,
+        env,
+        replay_buffer_class=MaskedDictReplayBuffer,
+        seed=0,
+        device="cpu",
+        **SETTINGS,
+        **schedule(env.num_envs),
+    )
     start = time.perf_counter()
     model.learn(steps, callback=SelfPlayCallback(verbose=0) if self_play else None)
     return steps / (time.perf_counter() - start)
@@ -80,8 +93,13 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=8000, help="training steps (transitions) per run (default: 8000)")
     parser.add_argument("--repeats", type=int, default=3, help="runs of each env (default: 3)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
-    parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 8],
-                        help="numbers of envs to measure, 1 or multiples of 4 (default: 1 8; make train uses 8)")
+    parser.add_argument(
+        "--n-envs",
+        type=int,
+        nargs="+",
+        default=[1, 8],
+        help="numbers of envs to measure, 1 or multiples of 4 (default: 1 8; make train uses 8)",
+    )
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     for n_envs in args.n_envs:

@@ -50,12 +50,16 @@ def train(steps: int, envs: int, seed: int) -> tuple[PPO, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=200_000, help="PPO agent steps (robot decisions) to train (default: 200000)")
+    parser.add_argument(
+        "--steps", type=int, default=200_000, help="PPO agent steps (robot decisions) to train (default: 200000)"
+    )
     parser.add_argument("--envs", type=int, default=4, help="missions run side by side (default: 4)")
     parser.add_argument("--eval-seeds", type=int, default=20, help="missions scored per planner, seeds 10000.. (default: 20)")
     parser.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
     parser.add_argument("--out", type=Path, default=Path("out/ppo_mission"), help="output folder (default: out/ppo_mission)")
-    parser.add_argument("--model", type=Path, default=None, help="score this saved PPO .zip instead of training one (default: train)")
+    parser.add_argument(
+        "--model", type=Path, default=None, help="score this saved PPO .zip instead of training one (default: train)"
+    )
     args = parser.parse_args()
     if args.steps < 1 or args.envs < 1 or args.eval_seeds < 1:
         parser.error("--steps, --envs and --eval-seeds must be >= 1")
@@ -78,7 +82,7 @@ def main() -> None:
     def ppo(observations: dict[str, np.ndarray]) -> dict[str, int]:
         agents = list(observations)
         moves, _ = model.predict(np.stack([observations[a] for a in agents]), deterministic=True)
-        return {a: int(m) for a, m in zip(agents, moves)}
+        return {a: int(m) for a, m in zip(agents, moves, strict=True)}
 
     planners = {"ppo": ppo, "cadqn": lambda obs: cadqn_actions(policies, obs, env.config.grid_size)}
     seeds = range(10_000, 10_000 + args.eval_seeds)
@@ -88,13 +92,22 @@ def main() -> None:
         writer.writeheader()
         writer.writerows(rows)
     summary = {name: summarise(r for r in rows if r["planner"] == name) for name in planners}
-    summary["setting"] = {"mission": SMALL_MISSION, "ppo_steps": args.steps, "envs": args.envs, "seed": args.seed,
-                          "train_s": None if train_s is None else round(train_s, 1), "model": str(args.model or args.out / "ppo.zip")}
+    summary["setting"] = {
+        "mission": SMALL_MISSION,
+        "ppo_steps": args.steps,
+        "envs": args.envs,
+        "seed": args.seed,
+        "train_s": None if train_s is None else round(train_s, 1),
+        "model": str(args.model or args.out / "ppo.zip"),
+    }
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=list) + "\n")
     for name in planners:
         s = summary[name]
         time_s = "-" if s["mean_time_s"] is None else f"{s['mean_time_s']:.1f}"
-        print(f"{name:6s} complete {s['complete']:.0%}  mean time {time_s} s  close pairs {s['mean_close_pairs']:.2f}  neutralised {s['mean_neutralised']:.1f}/{SMALL_MISSION['n_targets']}")
+        print(
+            f"{name:6s} complete {s['complete']:.0%}  mean time {time_s} s  close pairs {s['mean_close_pairs']:.2f}  "
+            f"neutralised {s['mean_neutralised']:.1f}/{SMALL_MISSION['n_targets']}"
+        )
     trained = f"scored {args.model}" if train_s is None else f"trained {args.steps} steps in {train_s:.0f} s"
     print(f"{trained}; wrote {args.out}/" + ("" if train_s is None else "ppo.zip, ") + "missions.csv, summary.json")
 

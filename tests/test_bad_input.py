@@ -33,7 +33,7 @@ QUICK = ["--time-limit", "5"]
 #: (argv, text the one error line must hold). ``{tmp}`` is a fresh folder; ``{file}`` an
 #: existing file in it; ``{locked}`` a folder no file can be created in.
 COMMAND_CASES = [
-    # sizes that exhausted memory or hung (issue 11, item 3)
+    # sizes that exhausted memory or hung before the bounds
     (["mission", "--area", "1e6", "1e6"], "--area must be at most 5000 m a side"),
     (["mission", "--grid-size", "10000"], "--grid-size must be at most 25"),
     (["mission", "--robots", "10000"], "--robots must be at most 100"),
@@ -49,12 +49,21 @@ COMMAND_CASES = [
     (["study", "time_vs_robots", "--area", "1e6", "1e6"], "--area must be at most 5000 m a side"),
     (["study", "time_vs_robots", "--robots", "10000"], "--robots must be at most 100"),
     # internals that leaked (item 6)
-    (["mission", "--area", "4", "4", "--robots", "1", "--mrt-share", "0"], "--area must be at least the grid spacing (4.5 m) a side"),
+    (
+        ["mission", "--area", "4", "4", "--robots", "1", "--mrt-share", "0"],
+        "--area must be at least the grid spacing (4.5 m) a side",
+    ),
     (["mission", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
     (["mission", "--fail", "1@0", "--fail", "1@5"], "--fail: robot 1 is failed twice"),
     (["mission", "--clusters", "3"], "--clusters is used only with layout 'clustered'"),
-    (["mission", "--planner", "coalition", "--conflict-policy", "paper"], "--conflict-policy: the coalition planner uses no CA-DQN policy"),
-    (["mission", "--planner", "coalition", "--free-policy", "default"], "--free-policy: the coalition planner uses no CA-DQN policy"),
+    (
+        ["mission", "--planner", "coalition", "--conflict-policy", "paper"],
+        "--conflict-policy: the coalition planner uses no CA-DQN policy",
+    ),
+    (
+        ["mission", "--planner", "coalition", "--free-policy", "default"],
+        "--free-policy: the coalition planner uses no CA-DQN policy",
+    ),
     (["evaluate", CONFLICT_POLICY, "--masked", "2"], "--masked: "),
     (["evaluate", FREE_POLICY, "--robots", "3"], "--robots: "),
     (["evaluate", FREE_POLICY, "--masked", "30"], "--masked: expected an integer in 0..23, got 30"),
@@ -116,8 +125,14 @@ def places(tmp_path) -> dict[str, str]:
         os.mkfifo(tmp_path / f"fifo{suffix}")
     (tmp_path / "fifo_study").mkdir()
     os.mkfifo(tmp_path / "fifo_study" / "time_vs_robots.csv")
-    return {"fifo": str(tmp_path / "fifo"), "fifo_study": str(tmp_path / "fifo_study"),"tmp": str(tmp_path), "file": str(tmp_path / "file.txt"), "locked": str(locked_folder(tmp_path)),
-            "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip")}
+    return {
+        "fifo": str(tmp_path / "fifo"),
+        "fifo_study": str(tmp_path / "fifo_study"),
+        "tmp": str(tmp_path),
+        "file": str(tmp_path / "file.txt"),
+        "locked": str(locked_folder(tmp_path)),
+        "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip"),
+    }
 
 
 def run_in_process(argv: list[str], capsys) -> tuple[int, str, str, float]:
@@ -173,24 +188,28 @@ def capped(limit_bytes: int = 3 << 30):
     return lambda: resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
 
 
-@pytest.mark.parametrize("argv, expected", [
-    (["mission", "--area", "1e6", "1e6"], "--area must be at most"),
-    (["mission", "--robots", "10000"], "--robots must be at most"),
-    (["mission", "--grid-size", "10000"], "--grid-size must be at most"),
-    (["games", "--seed", "-1", "--out", "/tmp/cadqn-never-written"], "--seed: expected an integer >= 0"),
-    (["mission", "--json", "/proc/cadqn.json"], "--json:"),
-])
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["mission", "--area", "1e6", "1e6"], "--area must be at most"),
+        (["mission", "--robots", "10000"], "--robots must be at most"),
+        (["mission", "--grid-size", "10000"], "--grid-size must be at most"),
+        (["games", "--seed", "-1", "--out", "/tmp/cadqn-never-written"], "--seed: expected an integer >= 0"),
+        (["mission", "--json", "/proc/cadqn.json"], "--json:"),
+    ],
+)
 def test_the_real_command_refuses_in_one_line_within_10_s_and_bounded_memory(argv, expected):
     start = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "cadqn_sb3", *argv], capture_output=True, text=True, timeout=30,
-                         preexec_fn=capped())
+    out = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3", *argv], capture_output=True, text=True, timeout=30, preexec_fn=capped()
+    )
     assert time.perf_counter() - start < 10
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert expected in out.stderr and "Traceback" not in out.stderr
 
 
 def test_games_accepts_no_masked_nodes(tmp_path, capsys):
-    code, out, err, _ = run_in_process(["games", "--masked", "0", "--out", str(tmp_path)], capsys)
+    code, _out, err, _ = run_in_process(["games", "--masked", "0", "--out", str(tmp_path)], capsys)
     assert code == 0, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["conflict_episode.png", "conflict_free_episode.png"]
 
@@ -237,32 +256,132 @@ LIBRARY_CASES = [
     ("MissionConfig(n_robots=10000)", lambda: MissionConfig(n_robots=10000), ValueError, "^n_robots must be at most 100"),
     ("MissionConfig(n_robots=49)", lambda: MissionConfig(n_robots=49), ValueError, "^n_robots: 49 robots .* do not fit"),
     ("MissionConfig(time_limit=1e7)", lambda: MissionConfig(time_limit=1e7), ValueError, "^time_limit must be at most 20000"),
-    ("MissionConfig(dt=1e-6)", lambda: MissionConfig(dt=1e-6, decision_period=1e-6), ValueError, "^time_limit must be at most"),
-    ("MissionConfig(sweep_spacing=1e-3)", lambda: MissionConfig(sweep_spacing=1e-3, area=(2000.0, 2000.0)), ValueError, "^sweep_spacing: .* more than 2e\\+06"),
-    ("MissionConfig(n_resource_types=10**6)", lambda: MissionConfig(n_resource_types=10**6), ValueError, "^n_resource_types must be at most 16"),
-    ("ConflictFree grid_size=100000", lambda: gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, grid_size=100000), ValueError, "^grid_size must be at most 50"),
-    ("ConflictFree grid_size=(2, 10**6)", lambda: ConflictFreeEnv(grid_size=(2, 10**6)), ValueError, "^grid_size must be at most 50"),
+    (
+        "MissionConfig(dt=1e-6)",
+        lambda: MissionConfig(dt=1e-6, decision_period=1e-6),
+        ValueError,
+        "^time_limit must be at most",
+    ),
+    (
+        "MissionConfig(sweep_spacing=1e-3)",
+        lambda: MissionConfig(sweep_spacing=1e-3, area=(2000.0, 2000.0)),
+        ValueError,
+        "^sweep_spacing: .* more than 2e\\+06",
+    ),
+    (
+        "MissionConfig(n_resource_types=10**6)",
+        lambda: MissionConfig(n_resource_types=10**6),
+        ValueError,
+        "^n_resource_types must be at most 16",
+    ),
+    (
+        "ConflictFree grid_size=100000",
+        lambda: gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID, grid_size=100000),
+        ValueError,
+        "^grid_size must be at most 50",
+    ),
+    (
+        "ConflictFree grid_size=(2, 10**6)",
+        lambda: ConflictFreeEnv(grid_size=(2, 10**6)),
+        ValueError,
+        "^grid_size must be at most 50",
+    ),
     # messages (item 6)
-    ("MissionConfig(area=(4, 4))", lambda: MissionConfig(n_robots=1, mrt_share=0, area=(4.0, 4.0)), ValueError, "^area must be at least the grid spacing"),
-    ("MissionConfig(area=(10, 10))", lambda: MissionConfig(area=(10.0, 10.0)), ValueError, "^n_robots: 6 robots .* 10 x 10 m area"),
-    ("MissionConfig(fail twice)", lambda: MissionConfig(fail=((1, 0.0), (1, 5.0))), ValueError, "^fail: robot 1 is failed twice"),
-    ("MissionConfig(n_clusters, uniform)", lambda: MissionConfig(n_clusters=3), ValueError, "^n_clusters is used only with layout 'clustered'"),
+    (
+        "MissionConfig(area=(4, 4))",
+        lambda: MissionConfig(n_robots=1, mrt_share=0, area=(4.0, 4.0)),
+        ValueError,
+        "^area must be at least the grid spacing",
+    ),
+    (
+        "MissionConfig(area=(10, 10))",
+        lambda: MissionConfig(area=(10.0, 10.0)),
+        ValueError,
+        "^n_robots: 6 robots .* 10 x 10 m area",
+    ),
+    (
+        "MissionConfig(fail twice)",
+        lambda: MissionConfig(fail=((1, 0.0), (1, 5.0))),
+        ValueError,
+        "^fail: robot 1 is failed twice",
+    ),
+    (
+        "MissionConfig(n_clusters, uniform)",
+        lambda: MissionConfig(n_clusters=3),
+        ValueError,
+        "^n_clusters is used only with layout 'clustered'",
+    ),
     # env edge cases (item 7)
-    ("ConflictEnv reset junk instance", lambda: ConflictEnv().reset(options={"instance": "junk"}), ValueError, r"options\['instance'\] must be a ConflictInstance"),
-    ("ConflictGame reset junk instance", lambda: ConflictGame(2).reset(options={"instance": "junk"}), ValueError, r"options\['instance'\] must be a ConflictInstance"),
+    (
+        "ConflictEnv reset junk instance",
+        lambda: ConflictEnv().reset(options={"instance": "junk"}),
+        ValueError,
+        r"options\['instance'\] must be a ConflictInstance",
+    ),
+    (
+        "ConflictGame reset junk instance",
+        lambda: ConflictGame(2).reset(options={"instance": "junk"}),
+        ValueError,
+        r"options\['instance'\] must be a ConflictInstance",
+    ),
     ("ConflictEnv step before reset", lambda: ConflictEnv().step(0), RuntimeError, r"before reset\(\)"),
     ("ConflictGame step before reset", lambda: ConflictGame(2).step({}), RuntimeError, r"before reset\(\)"),
     ("ConflictFreeEnv step before reset", lambda: ConflictFreeEnv().step(0), RuntimeError, r"before reset\(\)"),
-    ("ConflictEnv step after collision (solver teammates)", lambda: _finished_conflict_env(False).step(4), RuntimeError, r"the episode is over .*call reset\(\)"),
-    ("ConflictEnv step after collision (policy teammates)", lambda: _finished_conflict_env(True).step(4), RuntimeError, r"the episode is over .*call reset\(\)"),
-    ("ConflictFreeEnv step after success", lambda: _solved_free_env().step(4), RuntimeError, r"the episode is over \(the robot reached its target\)"),
-    ("ConflictFree reset blocked=5", lambda: ConflictFreeEnv().reset(options={"start": (0, 0), "target": (1, 1), "blocked": 5}), ValueError, "options blocked must be a list of"),
-    ("ConflictFree reset start=None", lambda: ConflictFreeEnv().reset(options={"start": None, "target": (1, 1)}), ValueError, "options start must be an \\(x, y\\) pair of integers"),
-    ("ConflictFree reset start=(0.5, 0)", lambda: ConflictFreeEnv().reset(options={"start": (0.5, 0), "target": (1, 1)}), ValueError, "options start must be an"),
-    ("ConflictFree reset blocked=[(0, 1, 2)]", lambda: ConflictFreeEnv().reset(options={"start": (0, 0), "target": (1, 1), "blocked": [(0, 1, 2)]}), ValueError, "options blocked must be an"),
-    ("ConflictFree reset options='x'", lambda: ConflictFreeEnv().reset(options="notadict"), ValueError, "options must be a dict"),
+    (
+        "ConflictEnv step after collision (solver teammates)",
+        lambda: _finished_conflict_env(False).step(4),
+        RuntimeError,
+        r"the episode is over .*call reset\(\)",
+    ),
+    (
+        "ConflictEnv step after collision (policy teammates)",
+        lambda: _finished_conflict_env(True).step(4),
+        RuntimeError,
+        r"the episode is over .*call reset\(\)",
+    ),
+    (
+        "ConflictFreeEnv step after success",
+        lambda: _solved_free_env().step(4),
+        RuntimeError,
+        r"the episode is over \(the robot reached its target\)",
+    ),
+    (
+        "ConflictFree reset blocked=5",
+        lambda: ConflictFreeEnv().reset(options={"start": (0, 0), "target": (1, 1), "blocked": 5}),
+        ValueError,
+        "options blocked must be a list of",
+    ),
+    (
+        "ConflictFree reset start=None",
+        lambda: ConflictFreeEnv().reset(options={"start": None, "target": (1, 1)}),
+        ValueError,
+        "options start must be an \\(x, y\\) pair of integers",
+    ),
+    (
+        "ConflictFree reset start=(0.5, 0)",
+        lambda: ConflictFreeEnv().reset(options={"start": (0.5, 0), "target": (1, 1)}),
+        ValueError,
+        "options start must be an",
+    ),
+    (
+        "ConflictFree reset blocked=[(0, 1, 2)]",
+        lambda: ConflictFreeEnv().reset(options={"start": (0, 0), "target": (1, 1), "blocked": [(0, 1, 2)]}),
+        ValueError,
+        "options blocked must be an",
+    ),
+    (
+        "ConflictFree reset options='x'",
+        lambda: ConflictFreeEnv().reset(options="notadict"),
+        ValueError,
+        "options must be a dict",
+    ),
     ("ConflictEnv reset options='x'", lambda: ConflictEnv().reset(options="notadict"), ValueError, "options must be a dict"),
-    ("ConflictEnv reset robot=1.7", lambda: ConflictEnv().reset(options={"robot": 1.7}), ValueError, r"options\['robot'\] must be an integer in 0..1"),
+    (
+        "ConflictEnv reset robot=1.7",
+        lambda: ConflictEnv().reset(options={"robot": 1.7}),
+        ValueError,
+        r"options\['robot'\] must be an integer in 0..1",
+    ),
     ("ConflictGame reset seed=-1", lambda: ConflictGame(2).reset(seed=-1), ValueError, "seed must be an integer >= 0"),
     ("ConflictGame reset seed=2.5", lambda: ConflictGame(2).reset(seed=2.5), ValueError, "seed must be an integer >= 0"),
 ]

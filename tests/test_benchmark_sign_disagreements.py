@@ -13,7 +13,7 @@ from cadqn_sb3.runtime import run_mission
 from cadqn_sb3.runtime.policies import load_policy_pair
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-import sign_disagreements as bench  # noqa: E402
+import sign_disagreements as bench
 
 
 @pytest.mark.parametrize("robots, seed", [(3, 0), (6, 1)])

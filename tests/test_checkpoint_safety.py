@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_export import make_checkpoint
 
 from cadqn_sb3.cli import main
 from cadqn_sb3.training.checkpoint import CheckpointError, global_reference, read_checkpoint
+from factories import make_checkpoint
 
 
 class Canary:
@@ -73,11 +73,14 @@ def test_a_payload_in_an_unused_entry_never_runs_and_the_checkpoint_still_loads(
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
-@pytest.mark.parametrize("where, message", [
-    ("policy_class", "policy_class: the entry is not a plain class reference; pass --trust-checkpoint"),
-    ("policy_kwargs", "policy_kwargs hold Python objects"),
-    ("policy.pth", "policy.pth is not a plain tensor file"),
-])
+@pytest.mark.parametrize(
+    "where, message",
+    [
+        ("policy_class", "policy_class: the entry is not a plain class reference; pass --trust-checkpoint"),
+        ("policy_kwargs", "policy_kwargs hold Python objects"),
+        ("policy.pth", "policy.pth is not a plain tensor file"),
+    ],
+)
 def test_a_payload_where_the_loader_looks_is_refused_in_one_line(clean, tmp_path, capsys, command, where, message):
     ckpt, canary = hostile(clean, tmp_path, where)
     assert main(COMMANDS[command](ckpt, tmp_path)) == 2
@@ -96,8 +99,12 @@ def test_trust_checkpoint_uses_sb3s_loader_which_does_run_the_payload(clean, tmp
 
 def test_the_real_command_never_runs_the_payload(clean, tmp_path):
     ckpt, canary = hostile(clean, tmp_path, "policy_class")
-    out = subprocess.run([sys.executable, "-m", "cadqn_sb3", "evaluate", str(ckpt), "--episodes", "5"],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3", "evaluate", str(ckpt), "--episodes", "5"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert "--trust-checkpoint" in out.stderr and not canary.exists()
 
@@ -109,11 +116,14 @@ def test_the_safe_reader_gives_the_same_network_as_sb3(clean):
     assert safe.keys() == full.keys() and all(torch.equal(safe[k], full[k]) for k in safe)
 
 
-@pytest.mark.parametrize("data", [
-    pickle.dumps(Canary("x")),
-    pickle.dumps(open, protocol=2)[:-1] + b"N.",   # a reference plus more
-    b"\x80\x05junk",
-])
+@pytest.mark.parametrize(
+    "data",
+    [
+        pickle.dumps(Canary("x")),
+        pickle.dumps(open, protocol=2)[:-1] + b"N.",  # a reference plus more
+        b"\x80\x05junk",
+    ],
+)
 def test_global_reference_accepts_only_a_bare_class_reference(data):
     with pytest.raises(CheckpointError):
         global_reference(data)
@@ -123,12 +133,15 @@ def test_global_reference_reads_what_cloudpickle_writes():
     from cadqn_sb3.policies import ConflictPolicy
 
     for protocol in (2, 5):
-        assert global_reference(pickle.dumps(ConflictPolicy, protocol=protocol)) == (ConflictPolicy.__module__, "ConflictPolicy")
+        assert global_reference(pickle.dumps(ConflictPolicy, protocol=protocol)) == (
+            ConflictPolicy.__module__,
+            "ConflictPolicy",
+        )
 
 
 def test_oversized_members_are_refused_before_they_are_read(clean, tmp_path, monkeypatch):
     import cadqn_sb3.training.checkpoint as checkpoint
 
     monkeypatch.setattr(checkpoint, "MAX_POLICY_BYTES", 100)
-    with pytest.raises(CheckpointError, match="member 'policy.pth' is .* bytes, more than the 100 allowed"):
+    with pytest.raises(CheckpointError, match=r"member 'policy\.pth' is .* bytes, more than the 100 allowed"):
         read_checkpoint(clean)

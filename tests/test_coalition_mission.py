@@ -7,14 +7,15 @@ import sys
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from cadqn_sb3.planners import make_planner
-import pytest
-from test_runtime_doubles import greedy_pair
-
 from cadqn_sb3.runtime import MissionConfig, run_mission
+from doubles import greedy_pair
 
-ALL_MRT = MissionConfig(n_robots=4, n_targets=5, mrt_share=1.0, mrt_need=3, area=(50.0, 50.0), time_limit=120.0, planner="coalition")
+ALL_MRT = MissionConfig(
+    n_robots=4, n_targets=5, mrt_share=1.0, mrt_need=3, area=(50.0, 50.0), time_limit=120.0, planner="coalition"
+)
 
 
 @pytest.fixture(scope="module")
@@ -39,15 +40,25 @@ def test_every_mrt_is_visited_in_sequence_by_distinct_robots(result):
 
 
 def test_same_seed_same_coalition_mission():
-    a = run_mission(replace(ALL_MRT, time_limit=20.0), make_planner(replace(ALL_MRT, time_limit=20.0).planner, greedy_pair()), seed=5)
-    b = run_mission(replace(ALL_MRT, time_limit=20.0), make_planner(replace(ALL_MRT, time_limit=20.0).planner, greedy_pair()), seed=5)
+    a = run_mission(
+        replace(ALL_MRT, time_limit=20.0), make_planner(replace(ALL_MRT, time_limit=20.0).planner, greedy_pair()), seed=5
+    )
+    b = run_mission(
+        replace(ALL_MRT, time_limit=20.0), make_planner(replace(ALL_MRT, time_limit=20.0).planner, greedy_pair()), seed=5
+    )
     np.testing.assert_array_equal(a.trace.robots, b.trace.robots)
     assert a.messages == b.messages
 
 
 def test_the_planners_face_the_same_world_and_only_the_coalition_talks():
-    cadqn = run_mission(replace(ALL_MRT, planner="cadqn", time_limit=5.0), make_planner(replace(ALL_MRT, planner="cadqn", time_limit=5.0).planner, greedy_pair()), seed=4)
-    coalition = run_mission(replace(ALL_MRT, time_limit=5.0), make_planner(replace(ALL_MRT, time_limit=5.0).planner, greedy_pair()), seed=4)
+    cadqn = run_mission(
+        replace(ALL_MRT, planner="cadqn", time_limit=5.0),
+        make_planner(replace(ALL_MRT, planner="cadqn", time_limit=5.0).planner, greedy_pair()),
+        seed=4,
+    )
+    coalition = run_mission(
+        replace(ALL_MRT, time_limit=5.0), make_planner(replace(ALL_MRT, time_limit=5.0).planner, greedy_pair()), seed=4
+    )
     np.testing.assert_array_equal(cadqn.trace.targets, coalition.trace.targets)
     np.testing.assert_array_equal(cadqn.trace.robots[0], coalition.trace.robots[0])
     assert cadqn.messages == 0
@@ -60,10 +71,14 @@ def test_an_unknown_planner_names_the_valid_ones():
 
 def test_cadqn_mission_planner_coalition_prints_its_messages():
     args = ["--planner", "coalition", "--robots", "3", "--targets", "4", "--area", "50", "50", "--time-limit", "60"]
-    out = subprocess.run([sys.executable, "-m", "cadqn_sb3.cli", "mission", *args], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.cli", "mission", *args], capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     assert "planner coalition" in out.stdout and "success: True" in out.stdout
     messages = int(out.stdout.split("messages: ")[1].split()[0])
     assert messages > 0
-    bad = subprocess.run([sys.executable, "-m", "cadqn_sb3.cli", "mission", "--planner", "x"], capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.cli", "mission", "--planner", "x"], capture_output=True, text=True, timeout=60
+    )
     assert bad.returncode == 2 and "--planner" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

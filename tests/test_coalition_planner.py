@@ -30,8 +30,18 @@ def readings(robots: np.ndarray, targets: np.ndarray, seen: list[list[bool]]) ->
 
 def tick(p: CoalitionPlanner, t: float, robots, targets, seen, need, visits=()) -> np.ndarray:
     n = len(robots)
-    obs = Observation(t, robots.mean(axis=0), np.zeros(2), robots, np.zeros(n), np.ones(n, bool), np.zeros((n, n), bool),
-                      readings(robots, targets, seen), np.array(need), list(visits))
+    obs = Observation(
+        t,
+        robots.mean(axis=0),
+        np.zeros(2),
+        robots,
+        np.zeros(n),
+        np.ones(n, bool),
+        np.zeros((n, n), bool),
+        readings(robots, targets, seen),
+        np.array(need),
+        list(visits),
+    )
     commands = p.decide(obs)
     assert not commands.relative.any()  # the baseline flies in the world, not in a swarm frame
     return commands.goal

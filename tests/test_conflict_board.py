@@ -126,7 +126,7 @@ def test_successors_are_exactly_the_collision_free_joint_moves(n):
 def test_successors_never_collide_and_stay_on_the_board(n):
     for config in all_configs(n):
         for actions, nxt in successors(config):
-            assert all(NODE_MASK[k, a] for k, a in zip(config, actions))
+            assert all(NODE_MASK[k, a] for k, a in zip(config, actions, strict=True))
             assert apply_joint_action(config, actions) == nxt
             assert len(set(nxt)) == n
             assert all(0 <= k < 4 for k in nxt)
@@ -212,7 +212,7 @@ def test_optimal_joint_action_leads_along_a_shortest_path(n):
                 actions = optimal_joint_action(config, goals)
                 nxt = apply_joint_action(config, actions)
                 assert not collides(config, nxt)
-                assert all(NODE_MASK[c, a] for c, a in zip(config, actions))
+                assert all(NODE_MASK[c, a] for c, a in zip(config, actions, strict=True))
                 assert steps_to_goal(nxt, goals) == steps_to_goal(config, goals) - 1
                 config = nxt
             assert config == goals

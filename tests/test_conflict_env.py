@@ -152,7 +152,9 @@ def test_teammate_policy_gets_the_teammates_observations_as_a_batch(n, obs_mode,
     expected_masks = [env.game.action_mask(i) for i in mates]
     expected_states = [env.game.observe(i) for i in mates]
     if obs_mode == "extended":
-        expected_states = [np.concatenate([x, m.astype(np.float32)]) for x, m in zip(expected_states, expected_masks)]
+        expected_states = [
+            np.concatenate([x, m.astype(np.float32)]) for x, m in zip(expected_states, expected_masks, strict=True)
+        ]
     config = env.game.config
     env.step(S)
     assert len(seen) == 1
@@ -180,11 +182,11 @@ def test_teammate_actions_are_played_in_teammate_index_order():
 def test_default_teammates_follow_the_solver_plan(n):
     env = ConflictEnv(n_robots=n)
     for seed in range(40):
-        obs, info = env.reset(seed=seed)
+        _, info = env.reset(seed=seed)
         inst, total = env.game.instance, 0.0
         for _ in range(20):
             plan = optimal_joint_action(env.game.config, inst.goals)
-            obs, reward, terminated, truncated, info = env.step(plan[info["robot"]])
+            _obs, reward, terminated, _truncated, info = env.step(plan[info["robot"]])
             total += reward
             if terminated:
                 break
@@ -196,7 +198,7 @@ def test_set_teammate_policy_none_restores_the_solver():
     env = ConflictEnv(n_robots=2)
     env.set_teammate_policy(stay)
     env.set_teammate_policy(None)
-    _, info = env.reset(options={"instance": PAPER_EXAMPLE, "robot": 0})
+    _, _info = env.reset(options={"instance": PAPER_EXAMPLE, "robot": 0})
     # The solver moves R2 clockwise out of R1's way while R1 follows into its node.
     env.step(int(Action.RIGHT))
     assert env.game.config == (1, 2)
@@ -229,7 +231,7 @@ def test_robot_count_is_drawn_from_the_list():
 
 def test_reset_options_fix_instance_and_robot():
     env = ConflictEnv(n_robots=[2, 3])
-    obs, info = env.reset(options={"instance": PAPER_EXAMPLE, "robot": 1})
+    _obs, info = env.reset(options={"instance": PAPER_EXAMPLE, "robot": 1})
     assert env.game.instance == PAPER_EXAMPLE
     assert info == {"n_robots": 2, "robot": 1, "collision": False, "is_success": False}
 

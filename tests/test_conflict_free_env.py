@@ -226,7 +226,9 @@ def test_a_grid_size_that_is_not_an_int_or_pair_is_rejected_by_name(grid_size):
         ConflictFreeEnv(grid_size=grid_size)
 
 
-@pytest.mark.parametrize("grid_size, n_masked", [(5, 24), (5, 100), (2, 3), ((3, 4), 11), (5, -1), (5, 2.5), (5, True), (5, "3")])
+@pytest.mark.parametrize(
+    "grid_size, n_masked", [(5, 24), (5, 100), (2, 3), ((3, 4), 11), (5, -1), (5, 2.5), (5, True), (5, "3")]
+)
 def test_bad_n_masked_is_rejected_by_name(grid_size, n_masked):
     with pytest.raises(ValueError, match="n_masked"):
         ConflictFreeEnv(grid_size=grid_size, n_masked=n_masked)

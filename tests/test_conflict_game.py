@@ -26,7 +26,7 @@ ON = [tuple(int(c) for c in xy) for xy in CLOCKWISE]
 
 def play(game, actions):
     """One step with ``actions`` in agent order; returns robot_0's view of the outcome."""
-    obs, rewards, terms, truncs, infos = game.step(dict(zip(game.possible_agents, actions)))
+    obs, rewards, terms, truncs, infos = game.step(dict(zip(game.possible_agents, actions, strict=True)))
     assert len(set(rewards.values())) == 1, "the reward is shared"
     assert len(set(terms.values())) == 1 and len(set(truncs.values())) == 1
     return obs, rewards["robot_0"], terms["robot_0"], truncs["robot_0"], infos["robot_0"]
@@ -45,7 +45,7 @@ def game_with(start, goals, max_steps=DEFAULT_MAX_STEPS):
 def test_paper_worked_example(r2_target):
     # R1 top-left (node 0), R2 top-right (node 1); R1's target up-right, R2's down-left.
     game = ConflictGame(2)
-    obs, infos = game.reset(options={"instance": ConflictInstance(start=(0, 1), targets=((1, -1), r2_target))})
+    obs, _infos = game.reset(options={"instance": ConflictInstance(start=(0, 1), targets=((1, -1), r2_target))})
     assert obs["robot_0"].tolist() == [1, -1, 1, -1, 1, 0, 0, 0, 0, 0, 0, 0]
     assert obs["robot_1"].tolist() == [-1, 1, 1, 0, 0, 0, 0, 0, 0, 1, -1, 0]
 
@@ -200,10 +200,14 @@ def test_an_unavailable_move_is_a_stay():
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.sampled_from(ROBOT_COUNTS), st.integers(0, 2**31 - 1), st.lists(st.lists(st.integers(0, 4), min_size=4, max_size=4), max_size=25))
+@given(
+    st.sampled_from(ROBOT_COUNTS),
+    st.integers(0, 2**31 - 1),
+    st.lists(st.lists(st.integers(0, 4), min_size=4, max_size=4), max_size=25),
+)
 def test_random_play_keeps_the_rules(n, seed, joint_actions):
     game = ConflictGame(n)
-    obs, infos = game.reset(seed=seed)
+    obs, _infos = game.reset(seed=seed)
     steps = 0
     for actions in joint_actions:
         if not game.agents:

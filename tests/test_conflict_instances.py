@@ -141,7 +141,7 @@ def test_goal_configurations_are_uniform_among_goal_choices_of_the_start(n):
 
 @pytest.mark.parametrize("n", ROBOT_COUNTS)
 def test_targets_are_uniform_among_targets_for_goal(n):
-    pairs = Counter((g, t) for inst in draws(n, 2000, seed=300 + n) for g, t in zip(inst.goals, inst.targets))
+    pairs = Counter((g, t) for inst in draws(n, 2000, seed=300 + n) for g, t in zip(inst.goals, inst.targets, strict=True))
     goals = Counter()
     for (g, _), c in pairs.items():
         goals[g] += c
@@ -198,7 +198,7 @@ def test_optimal_return_is_what_the_solver_earns_in_the_game(n):
         total, done = 0.0, False
         while not done:
             plan = optimal_joint_action(game.config, inst.goals)
-            _, rewards, terms, truncs, _ = game.step(dict(zip(game.agents, plan)))
+            _, rewards, terms, truncs, _ = game.step(dict(zip(game.agents, plan, strict=True)))
             total += rewards["robot_0"]
             done = terms["robot_0"] or truncs["robot_0"]
         assert terms["robot_0"]

@@ -34,7 +34,13 @@ L, U, R, D, S = Action.LEFT, Action.UP, Action.RIGHT, Action.DOWN, Action.STAY
 
 @pytest.mark.parametrize(
     "action, index, move",
-    [(Action.LEFT, 0, (-1, 0)), (Action.UP, 1, (0, -1)), (Action.RIGHT, 2, (1, 0)), (Action.DOWN, 3, (0, 1)), (Action.STAY, 4, (0, 0))],
+    [
+        (Action.LEFT, 0, (-1, 0)),
+        (Action.UP, 1, (0, -1)),
+        (Action.RIGHT, 2, (1, 0)),
+        (Action.DOWN, 3, (0, 1)),
+        (Action.STAY, 4, (0, 0)),
+    ],
 )
 def test_action_index_and_move_follow_the_paper_order(action, index, move):
     assert int(action) == index
@@ -98,7 +104,13 @@ def test_sign_is_elementwise_float32():
 
 @pytest.mark.parametrize(
     "position, target, expected",
-    [((2, 2), (4, 0), [1, -1]), ((2, 2), (0, 4), [-1, 1]), ((2, 2), (2, 3), [0, 1]), ((3, 1), (0, 1), [-1, 0]), ((1, 1), (1, 1), [0, 0])],
+    [
+        ((2, 2), (4, 0), [1, -1]),
+        ((2, 2), (0, 4), [-1, 1]),
+        ((2, 2), (2, 3), [0, 1]),
+        ((3, 1), (0, 1), [-1, 0]),
+        ((1, 1), (1, 1), [0, 0]),
+    ],
 )
 def test_conflict_free_state_is_sign_of_target_minus_position(position, target, expected):
     state = conflict_free_state(np.array(position), np.array(target))
@@ -125,7 +137,9 @@ def test_conflict_state_is_float32_of_twelve_numbers():
     assert state.tolist() == [1, 1, 1] + [0] * 9
 
 
-@pytest.mark.parametrize("own_node, expected_first_block", [(0, [1, 1, 1]), (1, [-1, 1, 1]), (2, [-1, -1, 1]), (3, [1, -1, 1])])
+@pytest.mark.parametrize(
+    "own_node, expected_first_block", [(0, [1, 1, 1]), (1, [-1, 1, 1]), (2, [-1, -1, 1]), (3, [1, -1, 1])]
+)
 def test_conflict_state_reads_clockwise_from_own_node(own_node, expected_first_block):
     # The robot's target is always the opposite corner; a teammate with a target on its
     # own node sits on the next clockwise node, so it must appear in the second block.
@@ -276,14 +290,19 @@ def test_collision_pairs(before, actions, pairs):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.integers(2, 4).flatmap(lambda n: st.tuples(
-    st.lists(st.lists(st.integers(0, 3), min_size=n, max_size=n, unique=True), min_size=1, max_size=6),
-    st.lists(st.lists(st.integers(0, 3), min_size=n, max_size=n), min_size=6, max_size=6),
-)))
+@given(
+    st.integers(2, 4).flatmap(
+        lambda n: st.tuples(
+            st.lists(st.lists(st.integers(0, 3), min_size=n, max_size=n, unique=True), min_size=1, max_size=6),
+            st.lists(st.lists(st.integers(0, 3), min_size=n, max_size=n), min_size=6, max_size=6),
+        )
+    )
+)
 def test_the_batched_collision_rule_is_the_scalar_one(steps):
     befores, afters = steps
     before, after = np.array(befores), np.array(afters[: len(befores)])
-    assert collide(before, after).tolist() == [has_collision(b.tolist(), a.tolist()) for b, a in zip(before, after)]
+    expected = [has_collision(b.tolist(), a.tolist()) for b, a in zip(before, after, strict=True)]
+    assert collide(before, after).tolist() == expected
 
 
 def test_collision_pairs_accept_lists():
@@ -307,7 +326,12 @@ def test_check_obs_mode_rejects_unknown_modes_naming_them(bad):
 
 @pytest.mark.parametrize(
     "state_size, obs_mode, expected",
-    [(CONFLICT_STATE_SIZE, "paper", 12), (CONFLICT_STATE_SIZE, "extended", 17), (FREE_STATE_SIZE, "paper", 2), (FREE_STATE_SIZE, "extended", 7)],
+    [
+        (CONFLICT_STATE_SIZE, "paper", 12),
+        (CONFLICT_STATE_SIZE, "extended", 17),
+        (FREE_STATE_SIZE, "paper", 2),
+        (FREE_STATE_SIZE, "extended", 7),
+    ],
 )
 def test_network_input_size(state_size, obs_mode, expected):
     assert network_input_size(state_size, obs_mode) == expected

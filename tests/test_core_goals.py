@@ -36,13 +36,15 @@ def test_five_robots_on_a_board_after_a_collision_keep_what_they_cannot_change()
     assert nodes.count((1, 0)) == 2  # the one left without a free node keeps its target
 
 
-boards = st.integers(2, 4).flatmap(lambda n: st.tuples(
-    st.permutations(range(4)).map(lambda p: p[:n]),
-    st.lists(st.tuples(st.integers(-3, 4), st.integers(-3, 4)), min_size=n, max_size=n),
-    st.permutations(range(10)).map(lambda p: p[:n]),
-    st.tuples(st.integers(0, 3), st.integers(0, 3)),
-    st.randoms(use_true_random=False),
-))
+boards = st.integers(2, 4).flatmap(
+    lambda n: st.tuples(
+        st.permutations(range(4)).map(lambda p: p[:n]),
+        st.lists(st.tuples(st.integers(-3, 4), st.integers(-3, 4)), min_size=n, max_size=n),
+        st.permutations(range(10)).map(lambda p: p[:n]),
+        st.tuples(st.integers(0, 3), st.integers(0, 3)),
+        st.randoms(use_true_random=False),
+    )
+)
 
 
 @settings(max_examples=300, deadline=None)

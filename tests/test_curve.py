@@ -9,7 +9,7 @@ from cadqn_sb3.training.curve import plot_curve, read_run, rolling_mean
 
 def _monitor(path, t_start, rows):
     lines = [f"#{json.dumps({'t_start': t_start, 'env_id': 'CADQN-Conflict-v0'})}", "r,l,t,is_success"]
-    lines += [f"{r},{l},{t},False" for r, l, t in rows]
+    lines += [f"{r},{length},{t},False" for r, length, t in rows]
     path.write_text("\n".join(lines) + "\n")
 
 

@@ -5,7 +5,6 @@ import json
 from collections import OrderedDict
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
@@ -15,23 +14,8 @@ from stable_baselines3 import DQN
 import cadqn_sb3
 from cadqn_sb3.cli import main
 from cadqn_sb3.export import export_checkpoint, policy_export
-from cadqn_sb3.policies import ConflictFreePolicy, ConflictPolicy
 from cadqn_sb3.portable import load
-from cadqn_sb3.training.replay_buffer import MaskedDictReplayBuffer
-
-
-def make_checkpoint(path: Path, game: str = "conflict", obs_mode: str = "extended", seed: int = 0, **policy_kwargs) -> Path:
-    """Save an untrained CA-DQN model (small buffer, seeded) at ``path``; return it."""
-    if game == "conflict":
-        env, policy = gym.make(cadqn_sb3.CONFLICT_ENV_ID, obs_mode=obs_mode), ConflictPolicy
-    else:
-        env, policy = gym.make(cadqn_sb3.CONFLICT_FREE_ENV_ID), ConflictFreePolicy
-    model = DQN(
-        policy, env, replay_buffer_class=MaskedDictReplayBuffer, buffer_size=100, seed=seed, policy_kwargs=policy_kwargs
-    )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    model.save(path)
-    return path
+from factories import make_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +59,9 @@ def test_weights_are_plain_float32_arrays_named_by_layer_and_hashed_in_the_heade
     npz = path.with_suffix(".npz")
     assert header["weights"] == {"file": "policy.npz", "sha256": hashlib.sha256(npz.read_bytes()).hexdigest()}
     with np.load(npz, allow_pickle=False) as arrays:
-        assert sorted(arrays.files) == sorted(f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias"))
+        assert sorted(arrays.files) == sorted(
+            f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias")
+        )
         assert arrays["layer5.weight"].shape == (5, 14) and arrays["layer5.weight"].dtype == np.float32
 
 
@@ -97,7 +83,13 @@ def test_provenance_reads_the_rl_zoo_run_beside_the_checkpoint(checkpoint, tmp_p
     zip_path = run / "CADQN-Conflict-v0.zip"
     zip_path.write_bytes(checkpoint.read_bytes())
     # As rl-zoo writes them: yaml.dump of OrderedDicts, with Python tags.
-    config = OrderedDict([("batch_size", 64), ("policy", "cadqn_sb3.policies.ConflictPolicy"), ("policy_kwargs", "dict(net_arch=[64, 64, 64, 64])")])
+    config = OrderedDict(
+        [
+            ("batch_size", 64),
+            ("policy", "cadqn_sb3.policies.ConflictPolicy"),
+            ("policy_kwargs", "dict(net_arch=[64, 64, 64, 64])"),
+        ]
+    )
     (run / "CADQN-Conflict-v0" / "config.yml").write_text(yaml.dump(config))
     (run / "CADQN-Conflict-v0" / "args.yml").write_text(yaml.dump(OrderedDict([("env", "CADQN-Conflict-v0"), ("seed", 123)])))
     (run / "CADQN-Conflict-v0" / "command.txt").write_text("python -m rl_zoo3.train --algo dqn --seed 123\n")
@@ -114,7 +106,9 @@ def test_provenance_reads_the_rl_zoo_run_beside_the_checkpoint(checkpoint, tmp_p
 def test_zoo_yaml_is_read_without_constructing_objects(checkpoint, tmp_path):
     marker = tmp_path / "pwned"
     (tmp_path / "run").mkdir()
-    (tmp_path / "run" / "args.yml").write_text(f"!!python/object/apply:pathlib.Path.touch [!!python/object/apply:pathlib.Path ['{marker}']]\n")
+    (tmp_path / "run" / "args.yml").write_text(
+        f"!!python/object/apply:pathlib.Path.touch [!!python/object/apply:pathlib.Path ['{marker}']]\n"
+    )
     zip_path = tmp_path / "model.zip"
     zip_path.write_bytes(checkpoint.read_bytes())
     export_checkpoint(zip_path, tmp_path / "policy")
@@ -138,7 +132,7 @@ def test_a_checkpoint_of_another_policy_is_refused_in_one_line(tmp_path):
 def test_a_file_that_is_not_a_checkpoint_is_refused(tmp_path):
     path = tmp_path / "junk.zip"
     path.write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="junk.zip is not a loadable SB3 DQN checkpoint"):
+    with pytest.raises(ValueError, match=r"junk\.zip is not a loadable SB3 DQN checkpoint"):
         export_checkpoint(path, tmp_path / "policy")
     with pytest.raises(ValueError, match="checkpoint not found"):
         export_checkpoint(tmp_path / "absent.zip", tmp_path / "policy")

@@ -1,4 +1,4 @@
-"""Exported and original policies agree on every state the games can produce (SPEC §5):
+"""Exported and original policies agree on every state the games can produce:
 the same masked greedy action and Q-values within 1e-5 (times max(1, max|Q|), see
 ``agreement_bound``), for the numpy runner and for
 ONNX through onnxruntime; both games, both observation modes, both heads.
@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from stable_baselines3 import DQN
-from test_export import make_checkpoint
 
 from cadqn_sb3.core import CLOCKWISE, Action, conflict_free_state, conflict_state, move_mask
 from cadqn_sb3.core.observation import network_input
@@ -24,6 +23,7 @@ from cadqn_sb3.export.onnx_export import run_onnx
 from cadqn_sb3.export.policy_export import agreement_bound
 from cadqn_sb3.portable import load
 from cadqn_sb3.training.evaluation import SB3Actor
+from factories import make_checkpoint
 
 FREE_GRID = 5
 
@@ -52,7 +52,7 @@ def conflict_state_space() -> tuple[np.ndarray, np.ndarray]:
                     for i in range(n):
                         state = conflict_state(i, positions, targets)
                         seen[(state.tobytes(), config[i])] = (state, NODE_MASK[config[i]])
-    states, masks = zip(*seen.values())
+    states, masks = zip(*seen.values(), strict=True)
     return np.stack(states), np.stack(masks)
 
 
@@ -69,7 +69,7 @@ def conflict_free_state_space() -> tuple[np.ndarray, np.ndarray]:
                 state = conflict_free_state(position, target)
                 mask = move_mask(position, FREE_GRID, FREE_GRID, blocked)
                 seen[(state.tobytes(), mask.tobytes())] = (state, mask)
-    states, masks = zip(*seen.values())
+    states, masks = zip(*seen.values(), strict=True)
     return np.stack(states), np.stack(masks)
 
 
@@ -97,11 +97,11 @@ def pair(request, tmp_path_factory):
 def test_the_enumerated_conflict_states_include_the_papers_example(state_spaces):
     states, masks = state_spaces["conflict"]
     s1 = np.array([1, -1, 1, -1, 1, 0, 0, 0, 0, 0, 0, 0], np.float32)
-    assert any(np.array_equal(s, s1) and np.array_equal(m, NODE_MASK[0]) for s, m in zip(states, masks))
+    assert any(np.array_equal(s, s1) and np.array_equal(m, NODE_MASK[0]) for s, m in zip(states, masks, strict=True))
 
 
 def test_every_state_met_in_played_games_is_enumerated(state_spaces):
-    known = {(s.tobytes(), m.tobytes()) for s, m in zip(*state_spaces["conflict"])}
+    known = {(s.tobytes(), m.tobytes()) for s, m in zip(*state_spaces["conflict"], strict=True)}
     rng = np.random.default_rng(0)
     met = set()
     for episode in range(300):
@@ -135,7 +135,9 @@ def test_runner_agrees_with_the_original_on_every_state(pair, state_spaces):
     states, masks = state_spaces[policy.game]
     actions, q = original(model, states, masks)
     assert len(states) > (1000 if policy.game == "conflict" else 100)
-    np.testing.assert_allclose(policy.q_values(network_input(states, masks, policy.obs_mode)), q, rtol=0, atol=agreement_bound(q))
+    np.testing.assert_allclose(
+        policy.q_values(network_input(states, masks, policy.obs_mode)), q, rtol=0, atol=agreement_bound(q)
+    )
     np.testing.assert_array_equal(policy.act(states, masks), actions)
 
 

@@ -53,12 +53,15 @@ def test_write_files_removes_its_temporaries_when_a_rename_fails(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz", "taken"]
 
 
-@pytest.mark.parametrize("case, message", [
-    ("folder", "is a folder"),
-    ("under_file", "which is a file, not a folder"),
-    ("unwritable", "is not writable"),
-    ("dot", "expected a file path"),
-])
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("folder", "is a folder"),
+        ("under_file", "which is a file, not a folder"),
+        ("unwritable", "is not writable"),
+        ("dot", "expected a file path"),
+    ],
+)
 def test_check_output_refuses_what_cannot_be_written(tmp_path, case, message):
     (tmp_path / "file.txt").write_text("x")
     path = {

@@ -67,6 +67,7 @@ def test_start_weights_are_the_instance_distribution(two_robots):
     assert (score.collision_free, score.solved, score.mean_return) == (pytest.approx(1.0), 0.0, pytest.approx(-2.0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("obs_mode", ["paper", "extended"])
 def test_exact_scores_agree_with_cadqn_evaluate_on_random_instances(obs_mode):
     games = ExactGames(obs_mode, counts=(2, 3))
@@ -104,6 +105,7 @@ def test_search_bookkeeping_matches_a_fresh_exact_score_and_never_gets_worse(two
     assert objectives == sorted(objectives) and objectives[-1] > objectives[0] + 0.5
 
 
+@pytest.mark.slow
 def test_search_from_a_policy_at_its_fixed_point_changes_nothing(two_robots):
     rng = np.random.default_rng(1)
     search = BestResponseSearch(two_robots, decisions_of(two_robots, rng.normal(size=(len(two_robots.inputs), 5))))
@@ -114,6 +116,7 @@ def test_search_from_a_policy_at_its_fixed_point_changes_nothing(two_robots):
     assert np.array_equal(again.actions, search.actions)
 
 
+@pytest.mark.slow
 def test_fine_tune_makes_the_network_play_the_improved_policy(two_robots):
     model = untrained_model()
     q_net = model.policy.q_net.q_net
@@ -124,10 +127,11 @@ def test_fine_tune_makes_the_network_play_the_improved_policy(two_robots):
     assert after.mean_return == pytest.approx(records[-1].scores[0]["mean_return"])
     assert after.mean_return > before.mean_return + 0.5 and after.solved > 0.9
     # the target network is the trained one, as after a DQN target sync
-    for p, q in zip(model.policy.q_net.parameters(), model.policy.q_net_target.parameters()):
+    for p, q in zip(model.policy.q_net.parameters(), model.policy.q_net_target.parameters(), strict=True):
         assert th.equal(p, q)
 
 
+@pytest.mark.slow
 def test_fine_tune_is_seeded(two_robots):
     weights = []
     for _ in range(2):
@@ -138,14 +142,27 @@ def test_fine_tune_is_seeded(two_robots):
 
 
 def run_command(*args):
-    return subprocess.run([sys.executable, "-m", "cadqn_sb3.training.fine_tune", *args],
-                          capture_output=True, text=True, timeout=600, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.training.fine_tune", *args], capture_output=True, text=True, timeout=600, check=False
+    )
 
 
 def test_command_writes_a_loadable_checkpoint_and_its_record(tmp_path):
     untrained_model().save(tmp_path / "start.zip")
-    out = run_command(str(tmp_path / "start.zip"), "-f", str(tmp_path / "tuned"), "--max-sweeps", "1",
-                      "--restarts", "1", "--rounds", "1", "--fit-steps", "50", "--no-progress")
+    out = run_command(
+        str(tmp_path / "start.zip"),
+        "-f",
+        str(tmp_path / "tuned"),
+        "--max-sweeps",
+        "1",
+        "--restarts",
+        "1",
+        "--rounds",
+        "1",
+        "--fit-steps",
+        "50",
+        "--no-progress",
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     model = DQN.load(tmp_path / "tuned" / "best_model.zip", device="cpu")
     assert isinstance(model.policy, ConflictPolicy)
@@ -154,11 +171,14 @@ def test_command_writes_a_loadable_checkpoint_and_its_record(tmp_path):
     assert [s["n_robots"] for s in report["rounds"][0]["scores"]] == [2, 3, 4]
 
 
-@pytest.mark.parametrize("args, words", [
-    (["missing.zip", "-f", "out"], "checkpoint not found"),
-    (["{model}", "-f", "out", "--rounds", "0"], "--rounds must be >= 1"),
-    (["{model}", "-f", "out", "--collision-reward", "1"], "--collision-reward < 0"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["missing.zip", "-f", "out"], "checkpoint not found"),
+        (["{model}", "-f", "out", "--rounds", "0"], "--rounds must be >= 1"),
+        (["{model}", "-f", "out", "--collision-reward", "1"], "--collision-reward < 0"),
+    ],
+)
 def test_command_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     untrained_model().save(tmp_path / "m.zip")
     out = run_command(*[a.format(model=tmp_path / "m.zip") for a in args])

@@ -147,7 +147,12 @@ def test_widths_are_settings():
     env = gym.make("CADQN-Conflict-v0")
     model = DQN(ConflictPolicy, env, policy_kwargs=dict(net_arch=[16, 8, 4, 2], head="softmax", bias=False))
     net = model.policy.q_net.q_net
-    assert (net.layer1.out_features, net.layer2.out_features, net.layer3.out_features, net.layer5.out_features) == (16, 8, 4, 2)
+    assert (net.layer1.out_features, net.layer2.out_features, net.layer3.out_features, net.layer5.out_features) == (
+        16,
+        8,
+        4,
+        2,
+    )
     assert net.head == "softmax" and net.layer1.bias is None
 
 
@@ -168,8 +173,14 @@ def test_a_shorter_net_arch_is_filled_up_with_its_last_width(architecture, net_a
 
 @pytest.mark.parametrize(
     "architecture, net_arch",
-    [("conflict", [8, 8, 8, 8, 8]), ("conflict_free", [256, 256, 256]), ("conflict", []), ("conflict", [8, 0]),
-     ("conflict", [8.5]), ("conflict", [True])],
+    [
+        ("conflict", [8, 8, 8, 8, 8]),
+        ("conflict_free", [256, 256, 256]),
+        ("conflict", []),
+        ("conflict", [8, 0]),
+        ("conflict", [8.5]),
+        ("conflict", [True]),
+    ],
 )
 def test_an_unusable_net_arch_is_refused_naming_what_is_valid(architecture, net_arch):
     with pytest.raises(ValueError, match="positive integer widths"):
@@ -204,4 +215,16 @@ def test_dqn_load_restores_the_policy_in_a_fresh_process(tmp_path):
     path = tmp_path / "model.zip"
     model.save(path)
     out = subprocess.run([sys.executable, "-c", LOAD_SCRIPT, str(path)], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["ConflictPolicy", "conflict", "softmax", "True", "[16,", "8,", "4,", "2]", "False", "True", "True"]
+    assert out.stdout.split() == [
+        "ConflictPolicy",
+        "conflict",
+        "softmax",
+        "True",
+        "[16,",
+        "8,",
+        "4,",
+        "2]",
+        "False",
+        "True",
+        "True",
+    ]

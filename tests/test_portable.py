@@ -1,12 +1,9 @@
 """cadqn_sb3.portable: an exported policy run with numpy only.
 
 The policies here are written by hand (header literal, random weights), so these tests
-need neither torch nor SB3; the helpers are shared with the other runner test files.
+need neither torch nor SB3; the helpers that write them are in ``tests/factories.py``.
 """
 
-import hashlib
-import io
-import json
 from pathlib import Path
 
 import numpy as np
@@ -16,78 +13,8 @@ from hypothesis import strategies as st
 
 from cadqn_sb3.core import ACTION_NAMES, Action
 from cadqn_sb3.core.observation import network_input
-from cadqn_sb3.portable import shipped
-from cadqn_sb3.portable import Policy, PolicyFileError, load, load_pretrained
-
-WIDTHS = {"conflict": (6, 5, 4, 3), "conflict_free": (4, 3)}
-
-
-def dense(name: str, source: str, n_in: int, n_out: int, activation: str = "tanh") -> dict:
-    return {"name": name, "op": "dense", "input": source, "in_features": n_in, "out_features": n_out, "activation": activation}
-
-
-def layers_for(game: str, input_size: int) -> list[dict]:
-    """The layer list of the paper's networks, as ``cadqn export`` writes it."""
-    if game == "conflict_free":
-        w1, w2 = WIDTHS[game]
-        return [dense("layer1", "input", input_size, w1), dense("layer2", "layer1", w1, w2), dense("output", "layer2", w2, 5, "linear")]
-    w1, w2, w3, w5 = WIDTHS[game]
-    return [
-        dense("layer1", "input", input_size, w1),
-        dense("layer2", "layer1", w1, w2),
-        dense("layer3", "layer2", w2, w3),
-        {"name": "layer4", "op": "concat", "inputs": ["layer3", "layer1"], "size": w3 + w1},
-        dense("layer5", "layer4", w3 + w1, w5),
-        dense("output", "layer5", w5, 5, "linear"),
-    ]
-
-
-def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = "linear", bias: bool = True, seed: int = 0):
-    """``(header, arrays)`` of a small random policy (header without the weights hash)."""
-    state_size = 12 if game == "conflict" else 2
-    input_size = state_size + (5 if obs_mode == "extended" else 0)
-    header = {
-        "format": "cadqn-policy",
-        "format_version": 1,
-        "game": game,
-        "obs_mode": obs_mode,
-        "state_size": state_size,
-        "input_size": input_size,
-        "n_actions": 5,
-        "actions": ["LEFT", "UP", "RIGHT", "DOWN", "STAY"],
-        "layers": layers_for(game, input_size),
-        "head": head,
-        "bias": bias,
-        "provenance": {"made_by": "tests"},
-        "weights": {"file": "policy.npz", "sha256": "0" * 64},
-    }
-    rng = np.random.default_rng(seed)
-    arrays = {}
-    for layer in header["layers"]:
-        if layer["op"] == "dense":
-            arrays[f"{layer['name']}.weight"] = rng.normal(size=(layer["out_features"], layer["in_features"])).astype(np.float32)
-            if bias:
-                arrays[f"{layer['name']}.bias"] = rng.normal(size=layer["out_features"]).astype(np.float32)
-    return header, arrays
-
-
-def npz_bytes(arrays: dict) -> bytes:
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
-    return buffer.getvalue()
-
-
-def write_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True) -> Path:
-    """Write ``header`` and ``weights`` (an ``.npz``'s bytes or arrays) as ``folder/name.*``;
-    with ``fix_hash`` the header gets the weights' true SHA-256. Returns the header path."""
-    folder.mkdir(parents=True, exist_ok=True)
-    data = npz_bytes(weights) if isinstance(weights, dict) else weights
-    (folder / f"{name}.npz").write_bytes(data)
-    if fix_hash and isinstance(header.get("weights"), dict):
-        header = {**header, "weights": {**header["weights"], "file": f"{name}.npz", "sha256": hashlib.sha256(data).hexdigest()}}
-    path = folder / f"{name}.json"
-    path.write_text(json.dumps(header))
-    return path
+from cadqn_sb3.portable import Policy, PolicyFileError, load, load_pretrained, shipped
+from factories import make_policy, write_policy
 
 
 def reference_q(game: str, arrays: dict, x: np.ndarray, bias: bool = True) -> np.ndarray:
@@ -175,7 +102,7 @@ def test_one_state_gives_an_int_equal_to_its_batch_row():
     policy = Policy(header, arrays)
     states, masks = random_inputs(np.random.default_rng(5), 20, 12)
     batch = policy.act(states, masks)
-    singles = [policy.act(s, m) for s, m in zip(states, masks)]
+    singles = [policy.act(s, m) for s, m in zip(states, masks, strict=True)]
     assert all(type(a) is int for a in singles)
     assert singles == batch.tolist()
 
@@ -259,7 +186,9 @@ def test_float64_weights_are_accepted():
 
 
 def test_load_pretrained_names_the_valid_names_for_an_unknown_one():
-    with pytest.raises(ValueError, match=r"unknown pretrained policy 'conflict'.*conflict_extended.*conflict_free.*conflict_paper"):
+    with pytest.raises(
+        ValueError, match=r"unknown pretrained policy 'conflict'.*conflict_extended.*conflict_free.*conflict_paper"
+    ):
         load_pretrained("conflict")
 
 

@@ -8,10 +8,10 @@ import sys
 
 import numpy as np
 import pytest
-from test_export import make_checkpoint
 
 from cadqn_sb3.export import export_checkpoint
 from cadqn_sb3.portable import load
+from factories import make_checkpoint
 
 STATE = [1, -1, 1, -1, 1, 0, 0, 0, 0, 0, 0, 0]
 MASK = [False, False, True, True, True]
@@ -27,14 +27,14 @@ class Absent(importlib.abc.MetaPathFinder):
 sys.meta_path.insert(0, Absent())
 """
 
-ACT = """
+ACT = f"""
 import json, sys
 import numpy as np
 from cadqn_sb3 import portable
 policy = portable.load(sys.argv[1])
-action = policy.act(np.array({state}, np.float32), np.array({mask}))
-print(json.dumps({{"action": action, "imported": sorted(m for m in {heavy!r} if m in sys.modules)}}))
-""".format(state=STATE, mask=MASK, heavy=HEAVY)
+action = policy.act(np.array({STATE}, np.float32), np.array({MASK}))
+print(json.dumps({{"action": action, "imported": sorted(m for m in {HEAVY!r} if m in sys.modules)}}))
+"""
 
 
 @pytest.fixture(scope="module")

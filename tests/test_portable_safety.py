@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_portable import make_policy, npz_bytes, write_policy
 
 from cadqn_sb3.portable import PolicyFileError, load
+from factories import make_policy, npz_bytes, write_policy
 
 FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 HEADER, ARRAYS = make_policy("conflict", "extended", seed=0)
@@ -197,7 +197,7 @@ def test_a_truncated_header_is_refused(tmp_path_factory, cut):
     text = path.read_text()
     assume(cut < len(text))
     path.write_text(text[:cut])
-    with pytest.raises(PolicyFileError, match="not a JSON policy header|must be a JSON object"):
+    with pytest.raises(PolicyFileError, match=r"not a JSON policy header|must be a JSON object"):
         load(path)
 
 
@@ -315,7 +315,7 @@ def test_a_header_that_is_not_an_object_is_refused(tmp_path):
 
 @pytest.mark.parametrize("name", ["policy.txt", "policy"])
 def test_a_path_that_is_neither_json_nor_npz_is_refused(tmp_path, name):
-    with pytest.raises(PolicyFileError, match="expected an exported policy's .json header"):
+    with pytest.raises(PolicyFileError, match=r"expected an exported policy's \.json header"):
         load(tmp_path / name)
 
 
@@ -328,7 +328,7 @@ def test_a_header_naming_other_weights_than_the_npz_given_is_refused(tmp_path):
     path = write_policy(tmp_path, HEADER, NPZ)
     (tmp_path / "policy.npz").rename(tmp_path / "other.npz")
     (tmp_path / "policy.json").rename(tmp_path / "other.json")
-    with pytest.raises(PolicyFileError, match="names the weights 'policy.npz', not 'other.npz'"):
+    with pytest.raises(PolicyFileError, match=r"names the weights 'policy\.npz', not 'other\.npz'"):
         load(path.with_name("other.npz"))
 
 
@@ -346,7 +346,13 @@ def test_a_fifo_in_place_of_a_policy_file_is_refused_at_once(tmp_path, which):
     target.unlink()
     os.mkfifo(target)
     result = {}
-    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
+
+    def load_refused() -> None:
+        with pytest.raises(PolicyFileError) as refused:
+            load(path)
+        result["err"] = refused
+
+    worker = threading.Thread(target=load_refused, daemon=True)
     worker.start()
     worker.join(10)
     if worker.is_alive():  # unblock the reader so the test process can end

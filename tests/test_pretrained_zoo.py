@@ -29,8 +29,27 @@ GENERATED = {"README.md"}  # per policy folder, besides rl_zoo/
 
 
 def enjoy(env_id, exp_id, *extra, cwd):
-    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "dqn", "--env", env_id, "--gym-packages", "cadqn_sb3",
-           "-f", str(ZOO), "--exp-id", str(exp_id), "--no-render", "-n", "20", "--num-threads", "1", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.enjoy",
+        "--algo",
+        "dqn",
+        "--env",
+        env_id,
+        "--gym-packages",
+        "cadqn_sb3",
+        "-f",
+        str(ZOO),
+        "--exp-id",
+        str(exp_id),
+        "--no-render",
+        "-n",
+        "20",
+        "--num-threads",
+        "1",
+        *extra,
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=120, env=env, check=False)
 
@@ -46,6 +65,7 @@ def test_helper_and_registry_agree_with_the_documented_layout():
     assert {n: (pretrained.ENV_IDS[p.game], p.exp_id) for n, p in SHIPPED.items()} == LAYOUT
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["conflict_paper", "conflict_free"])
 def test_rl_zoo_enjoy_runs_a_shipped_policy_without_training(name, tmp_path):
     env_id, exp_id = LAYOUT[name]
@@ -57,6 +77,7 @@ def test_rl_zoo_enjoy_runs_a_shipped_policy_without_training(name, tmp_path):
     assert loaded.resolve() == (PRETRAINED_DIR / name / "model.zip").resolve()  # the one copy
 
 
+@pytest.mark.slow
 def test_rl_zoo_enjoy_builds_the_env_from_args_yml_obs_mode(tmp_path):
     """The extended policy (17 inputs) runs because args.yml says obs_mode 'extended';
     overriding it to 'paper' (12 inputs) fails, so the kwargs do reach the env."""
@@ -70,8 +91,11 @@ def test_rl_zoo_enjoy_builds_the_env_from_args_yml_obs_mode(tmp_path):
 def test_zoo_layout_points_at_the_policy_files(name):
     env_id, exp_id = LAYOUT[name]
     run = ZOO / "dqn" / f"{env_id}_{exp_id}"
-    for link, target in {run / f"{env_id}.zip": "model.zip", run / env_id / "config.yml": "config.yml",
-                         run / env_id / "args.yml": "args.yml"}.items():
+    for link, target in {
+        run / f"{env_id}.zip": "model.zip",
+        run / env_id / "config.yml": "config.yml",
+        run / env_id / "args.yml": "args.yml",
+    }.items():
         assert link.is_symlink() and not os.path.isabs(os.readlink(link))
         assert link.resolve() == (PRETRAINED_DIR / name / target).resolve()
     with open(run / env_id / "args.yml") as f:
@@ -137,12 +161,34 @@ def test_refresh_refuses_a_policy_folder_without_its_files(tmp_path):
         pretrained.write_zoo_entry("conflict_free", tmp_path)
 
 
+@pytest.mark.slow
 def test_the_wheel_carries_the_layout_and_the_cards(tmp_path):
-    shutil.copytree(ROOT, tmp_path / "src", symlinks=True, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis"))
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                            "-w", str(tmp_path / "dist"), str(tmp_path / "src")], capture_output=True, text=True, check=False,
-                           timeout=300)
+    shutil.copytree(
+        ROOT,
+        tmp_path / "src",
+        symlinks=True,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis"
+        ),
+    )
+    build = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path / "dist"),
+            str(tmp_path / "src"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
     assert build.returncode == 0, build.stderr[-3000:]
     (wheel,) = (tmp_path / "dist").glob("cadqn_sb3-*.whl")
     with zipfile.ZipFile(wheel) as whl:

@@ -22,9 +22,11 @@ def readme_commands(marker: str) -> list[list[str]]:
 
 
 #: Runs ``python -m MODULE ARGS`` unchanged, then reports torch's thread count.
-THREADS = ("import atexit, runpy, sys, torch; module = sys.argv.pop(1); "
-           "atexit.register(lambda: print('torch threads:', torch.get_num_threads())); "
-           "runpy.run_module(module, run_name='__main__', alter_sys=True)")
+THREADS = (
+    "import atexit, runpy, sys, torch; module = sys.argv.pop(1); "
+    "atexit.register(lambda: print('torch threads:', torch.get_num_threads())); "
+    "runpy.run_module(module, run_name='__main__', alter_sys=True)"
+)
 
 
 def with_thread_report(argv: list[str]) -> list[str]:
@@ -39,8 +41,14 @@ def test_the_readme_train_and_enjoy_commands_run_with_one_thread_and_a_quiet_log
     (tmp_path / "zoo_configs").symlink_to(ROOT / "zoo_configs")
     env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
     # the README's command with a smaller budget (later options win in argparse)
-    out = subprocess.run([*train, "-n", "1500", "--eval-freq", "750", "--eval-episodes", "10"], cwd=tmp_path,
-                         env=env, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [*train, "-n", "1500", "--eval-freq", "750", "--eval-episodes", "10"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.splitlines()[-1] == "torch threads: 1"
     assert len(out.stdout.splitlines()) < 300  # SB3's default (every 4 episodes) prints ~1,550 lines here, this 91

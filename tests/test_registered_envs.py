@@ -94,9 +94,9 @@ def run_episode(env, seed, policy=first_available):
 
 def assert_same_trace(a, b):
     assert len(a) == len(b)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert len(x) == len(y)
-        for u, v in zip(x, y):
+        for u, v in zip(x, y, strict=True):
             if isinstance(u, dict) and "state" in u:
                 for k in u:
                     np.testing.assert_array_equal(u[k], v[k])

@@ -27,8 +27,8 @@ def test_human_mode_prints_the_text_picture_on_reset_and_step(capsys):
 
 
 @pytest.mark.parametrize(
-    "env_id, kwargs, size", [(cadqn_sb3.CONFLICT_ENV_ID, {"n_robots": 4}, (352, 256)),
-                             (cadqn_sb3.CONFLICT_FREE_ENV_ID, {"n_masked": 3}, (400, 320))]
+    "env_id, kwargs, size",
+    [(cadqn_sb3.CONFLICT_ENV_ID, {"n_robots": 4}, (352, 256)), (cadqn_sb3.CONFLICT_FREE_ENV_ID, {"n_masked": 3}, (400, 320))],
 )
 def test_rgb_frames_are_large_enough_to_read_and_sized_for_video(env_id, kwargs, size):
     env = gym.make(env_id, render_mode="rgb_array", **kwargs)
@@ -51,6 +51,7 @@ def test_the_conflict_legend_numbers_each_robot_in_its_colour():
 def test_the_legend_reads_its_labels():
     # each label is drawn glyph by glyph from the font: read them back
     band = legend([("square", INK, "ROBOT"), ("cell", BACKGROUND, "MASKED NODE")], 320)
+
     def read(row_top: int, n: int) -> str:
         text = ""
         for k in range(n):
@@ -58,6 +59,7 @@ def test_the_legend_reads_its_labels():
             cell = (band[row_top + 1 : row_top + 15 : 2, x : x + 10 : 2] == INK).all(axis=-1)
             text += next(c for c, rows in FONT.items() if np.array_equal(cell, [[ch == "#" for ch in r] for r in rows]))
         return text
+
     assert read(6, 5) == "ROBOT" and read(26, 11) == "MASKED NODE"
 
 

@@ -8,13 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cadqn_sb3.portable import PRETRAINED_DIR
+
 TESTS = Path(__file__).resolve().parent
 #: Runs the real CLI in a fresh process with the test double in place of the shipped
 #: policies (they are trained and exported elsewhere).
 WITH_DOUBLE = """
 import sys
 sys.path.insert(0, {tests!r})
-from test_runtime_doubles import greedy_pair
+from doubles import greedy_pair
 import cadqn_sb3.cli.mission as mission_cli
 mission_cli.load_policy_pair = lambda conflict, free: greedy_pair()
 from cadqn_sb3 import cli
@@ -24,7 +26,11 @@ QUICK = ["--robots", "3", "--targets", "4", "--area", "50", "50", "--time-limit"
 
 
 def cadqn(*args: str, double: bool = True) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-c", WITH_DOUBLE.format(tests=str(TESTS)), "mission", *args] if double else [sys.executable, "-m", "cadqn_sb3.cli", "mission", *args]
+    cmd = (
+        [sys.executable, "-c", WITH_DOUBLE.format(tests=str(TESTS)), "mission", *args]
+        if double
+        else [sys.executable, "-m", "cadqn_sb3.cli", "mission", *args]
+    )
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
 
 
@@ -32,14 +38,34 @@ def test_help_explains_every_option_with_unit_and_default():
     out = cadqn("--help", double=False)
     assert out.returncode == 0
     text = " ".join(out.stdout.split())
-    for phrase in ("robots in the swarm (default: 6)", "global (target) sensor radius, m (default: 20)", "mission time limit, s (default: 300)",
-                   "ROBOT@T", "--miss-prob", "paper|extended|PATH", "default: extended"):
+    for phrase in (
+        "robots in the swarm (default: 6)",
+        "global (target) sensor radius, m (default: 20)",
+        "mission time limit, s (default: 300)",
+        "ROBOT@T",
+        "--miss-prob",
+        "paper|extended|PATH",
+        "default: extended",
+    ):
         assert phrase in text
 
 
 def test_a_mission_prints_its_summary_and_writes_json_and_png(tmp_path):
-    out = cadqn(*QUICK, "--seed", "2", "--fail", "1@30", "--noise", "2", "--miss-prob", "0.2",
-                "--json", str(tmp_path / "m.json"), "--png", str(tmp_path / "m.png"))
+    out = cadqn(
+        *QUICK,
+        "--seed",
+        "2",
+        "--fail",
+        "1@30",
+        "--noise",
+        "2",
+        "--miss-prob",
+        "0.2",
+        "--json",
+        str(tmp_path / "m.json"),
+        "--png",
+        str(tmp_path / "m.png"),
+    )
     assert out.returncode == 0, out.stderr
     assert "success: True" in out.stdout and "collisions (pairs closer than 2 m, safety layer on): 0" in out.stdout
     summary = json.loads((tmp_path / "m.json").read_text())
@@ -50,7 +76,6 @@ def test_a_mission_prints_its_summary_and_writes_json_and_png(tmp_path):
 
 
 def test_gif_animation(tmp_path):
-    pytest.importorskip("PIL")
     out = cadqn(*QUICK, "--time-limit", "10", "--gif", str(tmp_path / "m.gif"), "--frames", "5")
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "m.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
@@ -112,11 +137,13 @@ def test_safety_off_with_a_trace_anyone_can_recheck(tmp_path):
     pairs, recomputed from the file alone, are the ones the summary reports."""
     from cadqn_sb3.runtime.trace import containment, load_trace
 
-    out = cadqn(*QUICK, "--time-limit", "30", "--safety", "off", "--trace", str(tmp_path / "t.npz"), "--json", str(tmp_path / "m.json"))
+    out = cadqn(
+        *QUICK, "--time-limit", "30", "--safety", "off", "--trace", str(tmp_path / "t.npz"), "--json", str(tmp_path / "m.json")
+    )
     assert out.returncode == 0, out.stderr
     assert "safety layer off" in out.stdout
     trace, summary = load_trace(tmp_path / "t.npz"), json.loads((tmp_path / "m.json").read_text())
-    n_steps = int(round(summary["simulated_time_s"] / 0.1))
+    n_steps = round(summary["simulated_time_s"] / 0.1)
     assert trace.robots.shape == (n_steps + 1, 3, 2) and trace.headings.shape == trace.alive.shape == (n_steps + 1, 3)
     assert trace.hale.shape == (n_steps + 1, 2) and trace.area.tolist() == [50.0, 50.0] and float(trace.swarm_radius) == 15.0
     np.testing.assert_allclose(np.diff(trace.t), 0.1, atol=1e-9)
@@ -144,19 +171,13 @@ def main_exit_code(*args: str) -> int:
 
 
 def test_a_policy_file_for_the_wrong_game_is_refused(tmp_path):
-    runner = pytest.importorskip("cadqn_sb3.portable")
-    free = runner.PRETRAINED_DIR / "conflict_free" / "policy.json"
-    if not free.exists():
-        pytest.skip("the shipped conflict-free policy is not installed yet")
+    free = PRETRAINED_DIR / "conflict_free" / "policy.json"
     out = cadqn("--conflict-policy", str(free), double=False)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
     assert "--conflict-policy must be a 'conflict' policy" in out.stderr
 
 
 def test_the_shipped_policies_run_a_mission(tmp_path):
-    runner = pytest.importorskip("cadqn_sb3.portable")
-    if not all((runner.PRETRAINED_DIR / n / "policy.json").exists() for n in ("conflict_extended", "conflict_free")):
-        pytest.skip("the shipped policies are not installed yet")
     out = cadqn(*QUICK, "--json", str(tmp_path / "m.json"), double=False)
     assert out.returncode == 0, out.stderr
     assert json.loads((tmp_path / "m.json").read_text())["collisions"] == 0

@@ -41,7 +41,7 @@ def test_deformation_matches_the_papers_dx_dy_example():
     paper_dy = np.array([[D, D - s3, D, D], [D, D, D, D + s1], [D, D - s2, D, D - s1]])
     np.testing.assert_allclose(d_x, paper_dx)
     np.testing.assert_allclose(d_y, paper_dy)
-    for k, (row, col) in zip((1, 2, 3), (nodes[1], nodes[2], nodes[3])):
+    for k, (row, col) in zip((1, 2, 3), (nodes[1], nodes[2], nodes[3]), strict=True):
         np.testing.assert_allclose(grid[row, col], objects[k - 1])
 
 
@@ -58,7 +58,6 @@ def test_nodes_beyond_the_area_are_not_generated():
     assert (lattice.index[:, :2] == -1).all()  # columns at x = -10 and -2.5 lie outside
     assert (lattice.index[0, :] == -1).all()  # the row at y = 95 lies outside
     assert (lattice.index[1:, 2:] >= 0).all()
-
 
 
 def test_nodes_beyond_the_swarm_boundary_are_not_generated():

@@ -8,12 +8,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-
-from cadqn_sb3.planners import make_planner
 import pytest
 
+from cadqn_sb3.planners import make_planner
 from cadqn_sb3.runtime import MissionConfig, PolicyPair, run_mission
-from test_runtime_doubles import GreedyPolicy, greedy_pair
+from doubles import GreedyPolicy, greedy_pair
 
 TESTS = Path(__file__).resolve().parent
 SMALL = MissionConfig(n_robots=3, n_targets=5, area=(50.0, 50.0), time_limit=120.0)
@@ -60,10 +59,11 @@ def test_same_seed_same_trajectory_and_different_seed_differs(small_result):
 MISSION_SCRIPT = """
 import hashlib, sys
 sys.path.insert(0, {tests!r})
-from test_runtime_doubles import greedy_pair
+from doubles import greedy_pair
 from cadqn_sb3.runtime import MissionConfig, run_mission
 from cadqn_sb3.planners import make_planner
-r = run_mission(MissionConfig(n_robots=3, n_targets=5, area=(50.0, 50.0), time_limit=30.0, noise=1.0, miss_prob=0.1), make_planner("cadqn", greedy_pair()), seed=7)
+config = MissionConfig(n_robots=3, n_targets=5, area=(50.0, 50.0), time_limit=30.0, noise=1.0, miss_prob=0.1)
+r = run_mission(config, make_planner("cadqn", greedy_pair()), seed=7)
 print(hashlib.sha256(r.trace.robots.tobytes()).hexdigest())
 print(sorted(m for m in ("torch", "stable_baselines3", "gymnasium") if m in sys.modules))
 """
@@ -117,7 +117,9 @@ def test_noise_and_missed_detections_still_complete():
 
 
 def test_clustered_heterogeneous_mission_with_resources():
-    cfg = replace(SMALL, layout="clustered", n_clusters=2, n_resource_types=2, capacity=5, mrt_share=0.4, mrt_need=3, n_robots=4)
+    cfg = replace(
+        SMALL, layout="clustered", n_clusters=2, n_resource_types=2, capacity=5, mrt_share=0.4, mrt_need=3, n_robots=4
+    )
     r = run_mission(cfg, make_planner(cfg.planner, greedy_pair()), seed=4)
     assert r.success and r.collisions == 0
     assert sum(r.trace.initial_need) == 2 * 3 + 3 * 1
@@ -162,7 +164,6 @@ def test_policies_for_the_wrong_game_are_refused():
 def test_bad_options_are_refused_naming_the_option(changes, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         MissionConfig(**changes)
-
 
 
 def test_a_robot_failed_at_the_start_never_acts():

@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime import MissionConfig
+from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, pi_velocity, turn, wrap_angle
 from cadqn_sb3.runtime.safety import SafetyLayer
 from cadqn_sb3.runtime.sensors import StillnessTracker, sense_targets
@@ -20,7 +20,9 @@ def step(state: RobotStates, waypoints: np.ndarray, safety: SafetyLayer | None =
     """One control step toward fixed waypoints (reference = waypoint, no feed-forward)."""
     psi_d, command = command_heading(state, pi_velocity(state, waypoints, np.zeros_like(waypoints), LIMITS))
     if safety is not None:
-        psi_d = safety.deflect(state.position, psi_d, np.where(state.alive, np.minimum(command, LIMITS.v_max) * LIMITS.dt, 0.0))
+        psi_d = safety.deflect(
+            state.position, psi_d, np.where(state.alive, np.minimum(command, LIMITS.v_max) * LIMITS.dt, 0.0)
+        )
     turn(state, psi_d, LIMITS)
     speed = drive_speed(state, psi_d, command, LIMITS)
     if safety is not None:
@@ -166,7 +168,9 @@ def test_target_noise_shrinks_with_distance():
     rng = np.random.default_rng(1)
     targets = np.array([[0.0, 0.0], [0.0, 0.0]])
     robots = np.array([[1.0, 0.0], [19.0, 0.0]])
-    errs = np.array([np.hypot(*(sense_targets(rng, robots, targets, 20.0, 2.0, 0.0).position[:, 0] - targets[0]).T) for _ in range(300)])
+    errs = np.array(
+        [np.hypot(*(sense_targets(rng, robots, targets, 20.0, 2.0, 0.0).position[:, 0] - targets[0]).T) for _ in range(300)]
+    )
     assert errs[:, 0].mean() < 0.2 < errs[:, 1].mean()
 
 

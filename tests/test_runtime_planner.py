@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from cadqn_sb3.runtime import CadqnPlanner, Commands, Mission, MissionConfig, Observation, Planner, PlannerSetup, run_mission
 from cadqn_sb3.runtime.context_grid import assign_nodes, build_lattice
-from test_runtime_doubles import greedy_pair
+from doubles import greedy_pair
 
 CFG = MissionConfig(n_robots=3, n_targets=2, area=(50.0, 50.0), time_limit=20.0, safety=False)
 
@@ -45,13 +45,13 @@ def test_a_scripted_planner_drives_the_mission_through_the_protocol():
     while not mission.done:
         mission.step()
     result = mission.result()
-    ticks = int(round(CFG.time_limit / CFG.decision_period))
+    ticks = round(CFG.time_limit / CFG.decision_period)
     assert len(planner.seen) == ticks and planner.seen[1].time == pytest.approx(CFG.decision_period)
     assert planner.setup.starts.shape == (3, 2) and planner.setup.config is CFG
     assert result.decisions == 3 * ticks and result.summary()["diagnostics"] == {"scripted": True}
     # all three went to the point (no safety layer: they may overlap there)
     assert np.hypot(*(result.trace.robots[-1] - [25.0, 25.0]).T).max() < 1.0
-    assert len(result.trace.t) == int(round(CFG.time_limit / CFG.dt)) + 1
+    assert len(result.trace.t) == round(CFG.time_limit / CFG.dt) + 1
 
 
 def test_stepping_before_reset_or_after_the_end_is_refused():
@@ -98,7 +98,7 @@ def test_two_robots_that_sense_each_other_build_the_same_board(seed, n):
     views = {}
     for k in range(n):
         team = np.concatenate([[k], np.flatnonzero(near[k] & (np.arange(n) != k))])
-        views[k] = dict(zip(team.tolist(), assign_nodes(lattice, robots[team], team).tolist()))
+        views[k] = dict(zip(team.tolist(), assign_nodes(lattice, robots[team], team).tolist(), strict=True))
     for k in range(n):
         for m in views[k]:
             assert views[k][m] == views[m][m] == nodes[m]

@@ -8,7 +8,7 @@ import numpy as np
 
 from cadqn_sb3.core import Action, move_mask
 from cadqn_sb3.runtime import CadqnPlanner, Mission, MissionConfig, PolicyPair
-from test_runtime_doubles import GreedyPolicy
+from doubles import GreedyPolicy
 
 CFG = MissionConfig(n_robots=10, n_targets=6, area=(60.0, 60.0), time_limit=30.0, safety=False)
 

@@ -1,4 +1,4 @@
-"""The runtime targets on the paper's comparison setting (SPEC section 9), 50 seeded
+"""The runtime targets on the paper's comparison setting, 50 seeded
 missions per swarm size with the shipped policies: the same missions
 ``benchmarks/mission_targets.py`` tabulates. Long: ``pytest -m slow tests/test_runtime_study.py``.
 
@@ -6,6 +6,7 @@ Targets this runtime meets are asserted; the ones it misses are asserted too, ma
 ``xfail(strict=True)`` with the measured figure, so a change that meets one shows up as
 an unexpected pass (docs/runtime.md, "Measured results")."""
 
+import itertools
 from dataclasses import replace
 from functools import cache
 
@@ -21,13 +22,15 @@ SIZES = [3, 6, 10, 15]
 COMPARISON = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
 
 
-#: SPEC section 9's fault setting (benchmarks/mission_targets.py --faults).
+#: The targets' fault setting (benchmarks/mission_targets.py --faults).
 FAULTS = dict(noise=3.0, miss_prob=0.3, fail=((0, 30.0),))
 
 
 @cache
 def missions(n_robots: int, safety: bool, faults: bool = False, planner: str = "cadqn", handover: bool = True) -> tuple:
-    cfg = replace(COMPARISON, n_robots=n_robots, safety=safety, planner=planner, handover=handover, **(FAULTS if faults else {}))
+    cfg = replace(
+        COMPARISON, n_robots=n_robots, safety=safety, planner=planner, handover=handover, **(FAULTS if faults else {})
+    )
     pair = load_policy_pair("extended", "default") if planner == "cadqn" else None
     return tuple(run_mission(cfg, make_planner(planner, pair), seed) for seed in SEEDS)
 
@@ -88,7 +91,16 @@ def test_the_safety_layer_changes_at_most_10_percent_of_robot_steps(n_robots):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("safety", [False, pytest.param(True, marks=pytest.mark.xfail(strict=True, reason=MISSED + " (98 % with 6: the last target under the failed robot)"))])
+@pytest.mark.parametrize(
+    "safety",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(strict=True, reason=MISSED + " (98 % with 6: the last target under the failed robot)"),
+        ),
+    ],
+)
 def test_with_faults_every_6_robot_mission_completes(safety):
     assert all(r.success for r in missions(6, safety, faults=True))
 
@@ -119,4 +131,4 @@ def test_board_mates_agree_on_the_goal_signs(n_robots):
 @pytest.mark.xfail(strict=True, reason=MISSED)
 def test_mission_time_falls_with_swarm_size():
     means = [np.mean([r.time for r in missions(n, False)]) for n in SIZES]
-    assert all(a > b for a, b in zip(means, means[1:]))
+    assert all(a > b for a, b in itertools.pairwise(means))

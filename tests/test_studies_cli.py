@@ -8,7 +8,8 @@ import subprocess
 import time
 
 import pytest
-from test_studies_doubles import cadqn_study, study_command
+
+from doubles import cadqn_study, study_command
 
 SMALL = ["--robots", "3", "4", "--targets", "3", "--area", "40", "40", "--time-limit", "20", "--no-progress"]
 
@@ -17,9 +18,19 @@ def test_help_explains_every_option_with_unit_and_default():
     out = cadqn_study("--help", double=False)
     assert out.returncode == 0
     text = " ".join(out.stdout.split())
-    for phrase in ("runs per setting (default: the paper's count", "mission time limit, s", "search area width and height, m",
-                   f"worker processes (default: {os.cpu_count()}", "(default: 0)", "(default: out/studies)",
-                   "time_vs_robots", "cadqn_vs_coalition", "conflict_collisions", "99.43 %", "a batch of 500"):
+    for phrase in (
+        "runs per setting (default: the paper's count",
+        "mission time limit, s",
+        "search area width and height, m",
+        f"worker processes (default: {os.cpu_count()}",
+        "(default: 0)",
+        "(default: out/studies)",
+        "time_vs_robots",
+        "cadqn_vs_coalition",
+        "conflict_collisions",
+        "99.43 %",
+        "a batch of 500",
+    ):
         assert phrase in text, phrase
 
 
@@ -32,7 +43,10 @@ def test_help_explains_every_option_with_unit_and_default():
         (["mrt_share", "--robots", "3", "6"], "--robots: mrt_share runs one swarm size, got 2 values"),
         (["conflict_collisions", "--robots", "5"], "--robots: the conflict board holds 2, 3 or 4 robots, got 5"),
         (["conflict_collisions", "--targets", "3"], "--targets: conflict_collisions plays conflict cases"),
-        (["time_vs_robots", "--conflict-policy", "nope"], "--conflict-policy: expected paper, extended or an existing policy path"),
+        (
+            ["time_vs_robots", "--conflict-policy", "nope"],
+            "--conflict-policy: expected paper, extended or an existing policy path",
+        ),
         (["no_such_study"], "invalid choice: 'no_such_study'"),
     ],
 )
@@ -51,23 +65,62 @@ def test_a_study_at_two_runs_writes_table_summary_and_figure(tmp_path):
     assert len(rows) == 5 and rows[1].startswith("time_vs_robots,n_robots=3,0,")
     assert len((tmp_path / "time_vs_robots_summary.csv").read_text().splitlines()) == 3
     assert (tmp_path / "time_vs_robots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["time_vs_robots.csv", "time_vs_robots.png", "time_vs_robots_summary.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "time_vs_robots.csv",
+        "time_vs_robots.png",
+        "time_vs_robots_summary.csv",
+    ]
 
 
 def test_the_conflict_study_scores_batches_of_cases(tmp_path):
-    out = cadqn_study("conflict_collisions", "--runs", "1", "--robots", "2", "--conflict-policy", "paper", "--no-progress", "--out", str(tmp_path))
+    out = cadqn_study(
+        "conflict_collisions",
+        "--runs",
+        "1",
+        "--robots",
+        "2",
+        "--conflict-policy",
+        "paper",
+        "--no-progress",
+        "--out",
+        str(tmp_path),
+    )
     assert out.returncode == 0, out.stderr
     summary = (tmp_path / "conflict_collisions_summary.csv").read_text().splitlines()
     assert summary[0].startswith("policy,n_robots,runs,cases,collision_free_pct")
     assert summary[1].startswith("paper,2,1,500,")
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_to_the_same_csv(tmp_path):
-    args = ["time_vs_robots", "--runs", "4", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40", "--time-limit", "30", "--no-progress", "--workers", "2"]
+    args = [
+        "time_vs_robots",
+        "--runs",
+        "4",
+        "--robots",
+        "3",
+        "4",
+        "5",
+        "--targets",
+        "3",
+        "--area",
+        "40",
+        "40",
+        "--time-limit",
+        "30",
+        "--no-progress",
+        "--workers",
+        "2",
+    ]
     whole = cadqn_study(*args, "--out", str(tmp_path / "whole"))
     assert whole.returncode == 0, whole.stderr
     table = tmp_path / "cut" / "time_vs_robots.csv"
-    proc = subprocess.Popen(study_command(*args, "--out", str(tmp_path / "cut")), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        study_command(*args, "--out", str(tmp_path / "cut")),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:
@@ -89,7 +142,9 @@ def test_the_comparison_study_runs_both_planners_on_the_same_worlds(tmp_path):
     out = cadqn_study("cadqn_vs_coalition", "--runs", "2", *SMALL, "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     rows = list(csv.DictReader((tmp_path / "cadqn_vs_coalition.csv").open()))
-    assert [r["setting"] for r in rows] == [f"n_robots={n},planner={p}" for n in (3, 4) for p in ("cadqn", "coalition") for _ in range(2)]
+    assert [r["setting"] for r in rows] == [
+        f"n_robots={n},planner={p}" for n in (3, 4) for p in ("cadqn", "coalition") for _ in range(2)
+    ]
     for r in rows:
         assert (int(r["messages"]) > 0) == (r["planner"] == "coalition")
     seeds = {(r["n_robots"], r["run"]): set() for r in rows}

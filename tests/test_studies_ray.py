@@ -6,12 +6,11 @@ import os
 import subprocess
 
 import pytest
-from test_studies_doubles import TESTS, study_command
-from test_studies_runner import LOADER, RUNS, TINY
+import ray
 
 from cadqn_sb3.studies.runner import run_study
-
-ray = pytest.importorskip("ray")
+from doubles import TESTS, study_command
+from factories import LOADER, RUNS, TINY
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -37,12 +36,14 @@ def reference(tmp_path_factory) -> bytes:
     return run(tmp_path_factory.mktemp("pool")).table.read_bytes()
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_pools_csv(tmp_path, reference):
     out = run(tmp_path, executor="ray")
     assert out.ran == 2 * RUNS and out.table.read_bytes() == reference
     assert not ray.is_initialized()  # shut down after the study
 
 
+@pytest.mark.slow
 def test_an_interrupted_ray_study_resumes_to_the_same_csv(tmp_path, reference):
     def stop_after_two(written: int) -> None:
         if written == 2:
@@ -57,11 +58,32 @@ def test_an_interrupted_ray_study_resumes_to_the_same_csv(tmp_path, reference):
 
 
 def test_the_real_command_runs_on_ray_and_refuses_a_bad_address(tmp_path):
-    ok = subprocess.run(study_command("mrt_share", "--runs", "1", "--executor", "ray", "--workers", "2", "--no-progress",
-                                      "--time-limit", "20", "--out", str(tmp_path / "s")), capture_output=True, text=True, timeout=300,
-                        env=os.environ.copy())
+    ok = subprocess.run(
+        study_command(
+            "mrt_share",
+            "--runs",
+            "1",
+            "--executor",
+            "ray",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--time-limit",
+            "20",
+            "--out",
+            str(tmp_path / "s"),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=os.environ.copy(),
+    )
     assert ok.returncode == 0, ok.stderr[-2000:]
     assert (tmp_path / "s" / "mrt_share.csv").read_text().count("\n") == 1 + 6
-    bad = subprocess.run(study_command("mrt_share", "--runs", "1", "--address", "auto", "--out", str(tmp_path / "t")),
-                         capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        study_command("mrt_share", "--runs", "1", "--address", "auto", "--out", str(tmp_path / "t")),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2 and bad.stderr.strip() == "cadqn study: error: --address: only with --executor ray"

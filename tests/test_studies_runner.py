@@ -2,31 +2,18 @@
 row, the same CSV with any number of workers, and refusing to mix other settings."""
 
 from dataclasses import replace
-from functools import partial
-from pathlib import Path
 
 import pytest
-from test_studies_doubles import double_pair
 
-from cadqn_sb3.studies.catalog import STUDIES
 from cadqn_sb3.studies.runner import plan, run_study
 from cadqn_sb3.studies.study import run_seed
-
-LOADER = partial(double_pair, "extended", "default")
-BASE = STUDIES["time_vs_robots"]
-TINY = replace(BASE, base=replace(BASE.base, area=(40.0, 40.0), n_targets=3, time_limit=20.0), axes_values={"n_robots": (3, 4)})
-RUNS = 3
-
-
-def run(out: Path, **kw):
-    kw.setdefault("workers", 1)
-    return run_study(TINY, RUNS, 7, out, loader=LOADER, progress=False, **kw)
+from factories import LOADER, RUNS, TINY, run_tiny
 
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> bytes:
     """The uninterrupted table, made with two workers."""
-    return run(tmp_path_factory.mktemp("ref"), workers=2).table.read_bytes()
+    return run_tiny(tmp_path_factory.mktemp("ref"), workers=2).table.read_bytes()
 
 
 def test_run_seeds_depend_on_the_study_seed_and_run_only():
@@ -40,8 +27,22 @@ def test_run_seeds_depend_on_the_study_seed_and_run_only():
 def test_the_table_has_one_sorted_row_per_mission_with_settings_and_results(reference):
     lines = reference.decode().splitlines()
     header = lines[0].split(",")
-    for column in ("study", "setting", "run", "seed", "n_robots", "time_limit", "area", "success", "completion_time_s",
-                   "collisions", "safety_interventions", "total_distance_m", "messages", "neutralised_at_s"):
+    for column in (
+        "study",
+        "setting",
+        "run",
+        "seed",
+        "n_robots",
+        "time_limit",
+        "area",
+        "success",
+        "completion_time_s",
+        "collisions",
+        "safety_interventions",
+        "total_distance_m",
+        "messages",
+        "neutralised_at_s",
+    ):
         assert column in header
     assert len(lines) == 1 + 2 * RUNS
     assert [line.split(",")[2] for line in lines[1:]] == ["0", "1", "2"] * 2
@@ -53,9 +54,9 @@ def test_interrupted_then_resumed_gives_the_same_csv(tmp_path, reference):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run(tmp_path, on_row=stop_after_two)
+        run_tiny(tmp_path, on_row=stop_after_two)
     assert len((tmp_path / "time_vs_robots.csv").read_text().splitlines()) == 1 + 2  # both rows kept
-    again = run(tmp_path)
+    again = run_tiny(tmp_path)
     assert (again.resumed, again.ran) == (2, 2 * RUNS - 2)
     assert again.table.read_bytes() == reference
 
@@ -64,20 +65,20 @@ def test_a_row_torn_by_a_kill_is_dropped_and_redone(tmp_path, reference):
     table = tmp_path / "time_vs_robots.csv"
     lines = reference.decode().splitlines(keepends=True)
     table.write_text("".join(lines[:3]) + lines[3][:40])  # two rows, then half a row
-    again = run(tmp_path)
+    again = run_tiny(tmp_path)
     assert (again.resumed, again.ran) == (2, 2 * RUNS - 2)
     assert table.read_bytes() == reference
 
 
 def test_a_finished_study_runs_nothing_again(tmp_path, reference):
-    run(tmp_path)
-    again = run(tmp_path)
+    run_tiny(tmp_path)
+    again = run_tiny(tmp_path)
     assert (again.resumed, again.ran) == (2 * RUNS, 0)
     assert again.table.read_bytes() == reference
 
 
 def test_resuming_with_another_seed_or_other_settings_is_an_error(tmp_path):
-    run(tmp_path)
+    run_tiny(tmp_path)
     with pytest.raises(ValueError, match="--seed"):
         run_study(TINY, RUNS, 8, tmp_path, workers=1, loader=LOADER, progress=False)
     other = replace(TINY, base=replace(TINY.base, time_limit=25.0))
@@ -86,7 +87,7 @@ def test_resuming_with_another_seed_or_other_settings_is_an_error(tmp_path):
 
 
 def test_summary_has_mean_std_and_share_complete_per_setting(reference, tmp_path):
-    out = run(tmp_path)
+    out = run_tiny(tmp_path)
     lines = out.summary.read_text().splitlines()
     header = lines[0].split(",")
     assert header[:2] == ["n_robots", "runs"]

@@ -11,22 +11,22 @@ import time
 from pathlib import Path
 
 import pytest
-from test_studies_doubles import study_command
-from test_studies_runner import RUNS, run
 
 from cadqn_sb3.studies.runner import lock_folder
+from doubles import study_command
+from factories import RUNS, run_tiny
 
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> bytes:
-    return run(tmp_path_factory.mktemp("ref")).table.read_bytes()
+    return run_tiny(tmp_path_factory.mktemp("ref")).table.read_bytes()
 
 
 def resume_from(tmp_path: Path, text: str) -> tuple[object, list[str], bytes]:
     """Resume a study whose table holds ``text``: its output, its notices, the table."""
     (tmp_path / "time_vs_robots.csv").write_text(text)
     notices: list[str] = []
-    out = run(tmp_path, notice=notices.append)
+    out = run_tiny(tmp_path, notice=notices.append)
     return out, notices, out.table.read_bytes()
 
 
@@ -44,20 +44,24 @@ def test_a_second_study_into_the_same_folder_is_refused_at_once(tmp_path):
     lock = lock_folder(tmp_path)
     try:
         start = time.monotonic()
-        with pytest.raises(ValueError, match="^--out: another cadqn study is writing into"):
-            run(tmp_path)
+        with pytest.raises(ValueError, match=r"^--out: another cadqn study is writing into"):
+            run_tiny(tmp_path)
         assert time.monotonic() - start < 5
         assert list(tmp_path.iterdir()) == []
     finally:
         os.close(lock)
-    assert run(tmp_path).ran == 2 * RUNS  # the lock is released with its holder
+    assert run_tiny(tmp_path).ran == 2 * RUNS  # the lock is released with its holder
 
 
 def test_the_real_command_refuses_a_concurrent_study_in_one_line(tmp_path):
     lock = lock_folder(tmp_path)
     try:
-        out = subprocess.run(study_command("time_vs_robots", "--runs", "1", "--out", str(tmp_path), "--no-progress"),
-                             capture_output=True, text=True, timeout=60)
+        out = subprocess.run(
+            study_command("time_vs_robots", "--runs", "1", "--out", str(tmp_path), "--no-progress"),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         os.close(lock)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
@@ -111,14 +115,14 @@ def test_a_corrupt_header_is_refused_in_one_line_naming_file_and_row(tmp_path, r
     table = tmp_path / "time_vs_robots.csv"
     table.write_bytes(header.encode("latin-1") + b"".join(line.encode() for line in lines_of(reference)[1:]))
     with pytest.raises(ValueError, match=r"^--out: \S+time_vs_robots.csv row 1: not a study table header") as err:
-        run(tmp_path)
+        run_tiny(tmp_path)
     assert "\n" not in str(err.value)
 
 
 def test_a_folder_where_the_table_goes_is_refused(tmp_path):
     (tmp_path / "time_vs_robots.csv").mkdir()
     with pytest.raises(ValueError, match=r"time_vs_robots.csv is not a regular file"):
-        run(tmp_path)
+        run_tiny(tmp_path)
 
 
 def test_a_result_value_that_cannot_be_read_is_refused_naming_its_row(tmp_path, reference):
@@ -129,16 +133,39 @@ def test_a_result_value_that_cannot_be_read_is_refused_naming_its_row(tmp_path, 
     bad = csv_line(fields)
     (tmp_path / "time_vs_robots.csv").write_text("".join(lines[:3] + [bad] + lines[4:]))
     with pytest.raises(ValueError, match=r"row 4 \(n_robots=3 run 2\) holds a value that cannot be read"):
-        run(tmp_path)
+        run_tiny(tmp_path)
 
 
+@pytest.mark.slow
 def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
-    args = ["time_vs_robots", "--runs", "6", "--robots", "3", "4", "--targets", "3", "--area", "40", "40",
-            "--time-limit", "30", "--no-progress", "--workers", "2", "--out", str(tmp_path)]
+    args = [
+        "time_vs_robots",
+        "--runs",
+        "6",
+        "--robots",
+        "3",
+        "4",
+        "--targets",
+        "3",
+        "--area",
+        "40",
+        "40",
+        "--time-limit",
+        "30",
+        "--no-progress",
+        "--workers",
+        "2",
+        "--out",
+        str(tmp_path),
+    ]
     proc = subprocess.Popen(study_command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     table = tmp_path / "time_vs_robots.csv"
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None and not (table.exists() and len(table.read_bytes().splitlines()) >= 2):
+    while (
+        time.monotonic() < deadline
+        and proc.poll() is None
+        and not (table.exists() and len(table.read_bytes().splitlines()) >= 2)
+    ):
         time.sleep(0.02)
     assert proc.poll() is None, "the study ended before it could be killed"
     proc.send_signal(signal.SIGKILL)  # the parent only: its workers are left behind
@@ -147,8 +174,25 @@ def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
 
 
-KILL_ARGS = ["time_vs_robots", "--runs", "4", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40",
-             "--time-limit", "30", "--no-progress", "--workers", "2"]
+KILL_ARGS = [
+    "time_vs_robots",
+    "--runs",
+    "4",
+    "--robots",
+    "3",
+    "4",
+    "5",
+    "--targets",
+    "3",
+    "--area",
+    "40",
+    "40",
+    "--time-limit",
+    "30",
+    "--no-progress",
+    "--workers",
+    "2",
+]
 
 
 def _default_sigint() -> None:
@@ -166,13 +210,24 @@ def whole(tmp_path_factory) -> bytes:
     return (out / "time_vs_robots.csv").read_bytes()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, group", [(signal.SIGINT, True), (signal.SIGTERM, False)], ids=["ctrl-c", "sigterm"])
 def test_a_study_stopped_by_a_signal_resumes_to_the_same_csv(tmp_path, whole, sig, group):
     table = tmp_path / "time_vs_robots.csv"
-    proc = subprocess.Popen(study_command(*KILL_ARGS, "--out", str(tmp_path)), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_sigint)
+    proc = subprocess.Popen(
+        study_command(*KILL_ARGS, "--out", str(tmp_path)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_default_sigint,
+    )
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None and not (table.exists() and len(table.read_bytes().splitlines()) >= 4):
+    while (
+        time.monotonic() < deadline
+        and proc.poll() is None
+        and not (table.exists() and len(table.read_bytes().splitlines()) >= 4)
+    ):
         time.sleep(0.02)
     assert proc.poll() is None, "the study ended before the signal"
     (os.killpg if group else os.kill)(proc.pid, sig)

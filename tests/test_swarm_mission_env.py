@@ -1,5 +1,6 @@
 """The swarm mission as a PettingZoo env (SwarmMission) and its Gymnasium view (CADQN-Mission-v0)."""
 
+import itertools
 import subprocess
 import sys
 from pathlib import Path
@@ -72,7 +73,11 @@ def test_rgb_array_is_the_mission_picture():
 
 @pytest.mark.parametrize(
     "options, seed",
-    [(dict(n_robots=3, safety=False), 1), (dict(n_robots=6, fail=((1, 8.0),)), 2), (dict(n_robots=4, noise=3.0, miss_prob=0.3), 5)],
+    [
+        (dict(n_robots=3, safety=False), 1),
+        (dict(n_robots=6, fail=((1, 8.0),)), 2),
+        (dict(n_robots=4, noise=3.0, miss_prob=0.3), 5),
+    ],
 )
 def test_cadqn_through_the_env_is_the_runtime_mission(policies, options, seed):
     cfg = MissionConfig(time_limit=60.0, **options)
@@ -82,13 +87,20 @@ def test_cadqn_through_the_env_is_the_runtime_mission(policies, options, seed):
     got = env.mission.result()
     for name in ("t", "robots", "headings", "alive", "hale", "need"):
         np.testing.assert_array_equal(getattr(got.trace, name), getattr(expected.trace, name), err_msg=name)
-    assert (got.success, got.completion_time, got.collisions, got.decisions) == (expected.success, expected.completion_time, expected.collisions, expected.decisions)
+    assert (got.success, got.completion_time, got.collisions, got.decisions) == (
+        expected.success,
+        expected.completion_time,
+        expected.collisions,
+        expected.decisions,
+    )
     assert got.diagnostics == expected.diagnostics
 
 
 def test_cadqn_through_the_env_reproduces_the_cadqn_mission_command(policies, tmp_path):
     trace_file = tmp_path / "mission.npz"
-    assert cadqn_main(["mission", "--robots", "3", "--seed", "4", "--time-limit", "40", "--safety", "off", "--trace", str(trace_file)]) in (0, None)
+    assert cadqn_main(
+        ["mission", "--robots", "3", "--seed", "4", "--time-limit", "40", "--safety", "off", "--trace", str(trace_file)]
+    ) in (0, None)
     env = SwarmMission(n_robots=3, time_limit=40.0, safety=False)
     fly_cadqn(env, policies, 4)
     command, ours = load_trace(trace_file), env.mission.recorder.trace()
@@ -153,7 +165,7 @@ def test_a_failed_robot_leaves_the_agents():
     env.reset(seed=0)
     ended = None
     while env.agents:
-        _, _, terms, truncs, _ = env.step({a: 4 for a in env.agents})
+        _, _, terms, _truncs, _ = env.step({a: 4 for a in env.agents})
         if "robot_1" in terms and terms["robot_1"] and ended is None:
             ended = env.mission.time
         if ended is not None:
@@ -221,7 +233,7 @@ def test_observations_hold_the_robot_its_mask_and_one_state(seed, moves):
 def test_observation_fields_tile_the_vector():
     f = observation_fields(5)
     spans = sorted((s.start, s.stop) for s in f.values())
-    assert spans[0][0] == 0 and all(a[1] == b[0] for a, b in zip(spans, spans[1:]))
+    assert spans[0][0] == 0 and all(a[1] == b[0] for a, b in itertools.pairwise(spans))
     assert spans[-1][1] == 5 * 25 + 1 + 12 + 2 + 5 == SwarmMission(n_robots=2).observation_space("robot_0").shape[0]
 
 
@@ -279,7 +291,7 @@ def test_the_single_agent_view_drives_teammates_with_the_settable_policy():
 
 
 def test_the_single_agent_view_refuses_bad_arguments():
-    with pytest.raises(ValueError, match="robot must be an integer in 0..2"):
+    with pytest.raises(ValueError, match=r"robot must be an integer in 0\.\.2"):
         gym.make(cadqn_sb3.MISSION_ENV_ID, robot=3, n_robots=3)
     with pytest.raises(ValueError, match="teammates must be a callable"):
         gym.make(cadqn_sb3.MISSION_ENV_ID, teammates="cadqn", n_robots=3)
@@ -301,11 +313,26 @@ def test_fly_and_summarise(policies):
     assert summarise([])["complete"] is None
 
 
+@pytest.mark.slow
 def test_the_supersuit_ppo_example_trains_and_scores(tmp_path):
     out = tmp_path / "ppo"
     run = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "ppo_swarm_mission.py"), "--steps", "600", "--envs", "2", "--eval-seeds", "1", "--out", str(out)],
-        capture_output=True, text=True, timeout=300, env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
+        [
+            sys.executable,
+            str(ROOT / "examples" / "ppo_swarm_mission.py"),
+            "--steps",
+            "600",
+            "--envs",
+            "2",
+            "--eval-seeds",
+            "1",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert "cadqn  complete" in run.stdout and (out / "ppo.zip").is_file() and (out / "summary.json").is_file()
@@ -314,10 +341,39 @@ def test_the_supersuit_ppo_example_trains_and_scores(tmp_path):
 
 def test_maskable_ppo_trains_through_rl_zoo(tmp_path):
     run = subprocess.run(
-        [sys.executable, "-m", "cadqn_sb3.training.zoo", "train", "--algo", "ppo_mask", "--env", cadqn_sb3.MISSION_ENV_ID,
-         "--gym-packages", "cadqn_sb3", "-conf", str(ROOT / "zoo_configs" / "ppo_mask.yml"), "--env-kwargs", "n_robots:3", "time_limit:20.0",
-         "-n", "512", "-f", str(tmp_path / "logs"), "--num-threads", "1", "--eval-freq", "-1", "-params", "n_steps:128", "batch_size:64"],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path, env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.training.zoo",
+            "train",
+            "--algo",
+            "ppo_mask",
+            "--env",
+            cadqn_sb3.MISSION_ENV_ID,
+            "--gym-packages",
+            "cadqn_sb3",
+            "-conf",
+            str(ROOT / "zoo_configs" / "ppo_mask.yml"),
+            "--env-kwargs",
+            "n_robots:3",
+            "time_limit:20.0",
+            "-n",
+            "512",
+            "-f",
+            str(tmp_path / "logs"),
+            "--num-threads",
+            "1",
+            "--eval-freq",
+            "-1",
+            "-params",
+            "n_steps:128",
+            "batch_size:64",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert (tmp_path / "logs" / "ppo_mask" / f"{cadqn_sb3.MISSION_ENV_ID}_1" / f"{cadqn_sb3.MISSION_ENV_ID}.zip").is_file()

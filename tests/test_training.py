@@ -110,8 +110,16 @@ def test_metrics_callback_counts_outcomes():
             records[key] = value
 
     cb.model = SimpleNamespace(logger=Logger())
-    for r, l, success, collision in [(0.9, 1, True, False), (-1.0, 2, False, True), (-0.5, 5, False, False), (0.8, 2, True, False)]:
-        cb.locals = {"dones": [True], "infos": [{"episode": {"r": r, "l": l}, "is_success": success, "collision": collision}]}
+    for r, length, success, collision in [
+        (0.9, 1, True, False),
+        (-1.0, 2, False, True),
+        (-0.5, 5, False, False),
+        (0.8, 2, True, False),
+    ]:
+        cb.locals = {
+            "dones": [True],
+            "infos": [{"episode": {"r": r, "l": length}, "is_success": success, "collision": collision}],
+        }
         cb._on_step()
     assert records[TAGS["mean_return"]] == pytest.approx((-1.0 - 0.5 + 0.8) / 3)
     assert records[TAGS["success_rate"]] == pytest.approx(1 / 3)
@@ -158,11 +166,9 @@ def test_solver_plan_is_what_default_teammates_play():
 
 def _filled_buffer(n_steps, rewards, dones, timeouts=None, gamma=0.5):
     env = gym.make("CADQN-Conflict-v0")
-    buf = MaskedDictReplayBuffer(
-        32, env.observation_space, env.action_space, n_envs=1, n_steps=n_steps, gamma=gamma
-    )
+    buf = MaskedDictReplayBuffer(32, env.observation_space, env.action_space, n_envs=1, n_steps=n_steps, gamma=gamma)
     timeouts = timeouts or [False] * len(rewards)
-    for t, (r, d, to) in enumerate(zip(rewards, dones, timeouts)):
+    for t, (r, d, to) in enumerate(zip(rewards, dones, timeouts, strict=True)):
         obs = {"state": np.full((1, 12), t / 100, np.float32), "action_mask": np.ones((1, 5), np.int8)}
         nxt = {"state": np.full((1, 12), (t + 1) / 100, np.float32), "action_mask": np.ones((1, 5), np.int8)}
         buf.add(obs, nxt, np.array([0]), np.array([r]), np.array([d]), [{"TimeLimit.truncated": to}])
@@ -182,8 +188,12 @@ def test_n_step_returns_sum_discounted_rewards_up_to_termination():
 
 
 def test_n_step_truncation_bootstraps():
-    buf = _filled_buffer(4, rewards=[1.0, 1.0, 1.0, 1.0, 1.0, 1.0], dones=[False, True, False, False, False, False],
-                         timeouts=[False, True, False, False, False, False])
+    buf = _filled_buffer(
+        4,
+        rewards=[1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+        dones=[False, True, False, False, False, False],
+        timeouts=[False, True, False, False, False, False],
+    )
     s = buf._get_samples(np.array([0]))
     assert s.rewards.item() == pytest.approx(1.5) and s.dones.item() == 0.0 and s.discounts.item() == pytest.approx(0.25)
 

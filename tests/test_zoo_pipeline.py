@@ -16,6 +16,11 @@ CONF = str(ROOT / "zoo_configs" / "dqn.yml")
 ENV = "CADQN-Conflict-v0"
 
 
+# three rl-zoo training stages, then packaging; the smoke test of the rl-zoo commands is
+# tests/test_readme_commands.py
+pytestmark = pytest.mark.slow
+
+
 def zoo(module, *args, cwd):
     cmd = [sys.executable, "-m", f"rl_zoo3.{module}", "--algo", "dqn", "--gym-packages", "cadqn_sb3", *args]
     out = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
@@ -32,12 +37,40 @@ def curriculum(tmp_path_factory):
     """The paper-mode curriculum as scripts/train_curriculum.sh runs it, 400 steps a stage:
     2 robots, 3 robots (-i), 2-4 robots (-i), in logs/curriculum/paper_{2,3,mixed}."""
     work = tmp_path_factory.mktemp("zoo")
-    common = ["--env", ENV, "-conf", CONF, "-n", "400", "--eval-freq", "200", "--eval-episodes", "10", "--n-eval-envs", "2",
-              "--seed", "3", "--hyperparams", "learning_starts:50", "replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)"]
+    common = [
+        "--env",
+        ENV,
+        "-conf",
+        CONF,
+        "-n",
+        "400",
+        "--eval-freq",
+        "200",
+        "--eval-episodes",
+        "10",
+        "--n-eval-envs",
+        "2",
+        "--seed",
+        "3",
+        "--hyperparams",
+        "learning_starts:50",
+        "replay_buffer_kwargs:dict(n_steps=20,gamma=0.9)",
+    ]
     previous = []
     for stage, robots in (("paper_2", "2"), ("paper_3", "3"), ("paper_mixed", "[2,3,4]")):
-        out = zoo("train", *common, "-f", f"logs/{stage}", "--tensorboard-log", "tb",
-                  "--env-kwargs", f"n_robots:{robots}", "obs_mode:'paper'", *previous, cwd=work)
+        out = zoo(
+            "train",
+            *common,
+            "-f",
+            f"logs/{stage}",
+            "--tensorboard-log",
+            "tb",
+            "--env-kwargs",
+            f"n_robots:{robots}",
+            "obs_mode:'paper'",
+            *previous,
+            cwd=work,
+        )
         (work / f"{stage}.out").write_text(out)
         previous = ["-i", str(work / "logs" / stage / "dqn" / f"{ENV}_1" / "best_model.zip")]
     return work
@@ -78,8 +111,22 @@ def test_zoo_continues_a_stage_with_minus_i(curriculum):
 
 
 def test_zoo_enjoy_runs_without_rendering(curriculum):
-    out = zoo("enjoy", "--env", ENV, "-f", "logs/paper_3", "--exp-id", "1", "--load-best", "--no-render", "-n", "60",
-              "--env-kwargs", "n_robots:3", cwd=curriculum)
+    out = zoo(
+        "enjoy",
+        "--env",
+        ENV,
+        "-f",
+        "logs/paper_3",
+        "--exp-id",
+        "1",
+        "--load-best",
+        "--no-render",
+        "-n",
+        "60",
+        "--env-kwargs",
+        "n_robots:3",
+        cwd=curriculum,
+    )
     assert "Atari" not in out  # it ran the CA-DQN env to the end
 
 
@@ -121,21 +168,67 @@ def test_cadqn_evaluate_bad_input_is_one_line(curriculum, args, words):
 def test_packaging_writes_every_shipped_file(curriculum):
     # the curriculum's last stage, as scripts/train_curriculum.sh runs it (tiny budget)
     tuned = subprocess.run(
-        [sys.executable, "-m", "cadqn_sb3.training.fine_tune", str(run_dir(curriculum, "paper_mixed") / "best_model.zip"),
-         "-f", "logs/paper_fine_tune", "--seed", "0", "--restarts", "1", "--max-sweeps", "1", "--rounds", "1",
-         "--fit-steps", "50"],
-        cwd=curriculum, capture_output=True, text=True, timeout=600, check=False,
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.training.fine_tune",
+            str(run_dir(curriculum, "paper_mixed") / "best_model.zip"),
+            "-f",
+            "logs/paper_fine_tune",
+            "--seed",
+            "0",
+            "--restarts",
+            "1",
+            "--max-sweeps",
+            "1",
+            "--rounds",
+            "1",
+            "--fit-steps",
+            "50",
+        ],
+        cwd=curriculum,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
     )
     assert tuned.returncode == 0, tuned.stderr[-3000:]
     out = subprocess.run(
-        [sys.executable, "-m", "cadqn_sb3.training.pretrained", "--logs", "logs", "--out", "pretrained",
-         "--only", "conflict_paper", "--episodes", "20", "--figures", "figures"],
-        cwd=curriculum, capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.training.pretrained",
+            "--logs",
+            "logs",
+            "--out",
+            "pretrained",
+            "--only",
+            "conflict_paper",
+            "--episodes",
+            "20",
+            "--figures",
+            "figures",
+        ],
+        cwd=curriculum,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert out.returncode == 0, out.stderr[-3000:]
     folder = curriculum / "pretrained" / "conflict_paper"
-    expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
-                "policy.json", "policy.npz", "policy.onnx", "provenance.json", "README.md"}
+    expected = {
+        "model.zip",
+        "config.yml",
+        "args.yml",
+        "training_curve.png",
+        "evaluation.json",
+        "evaluation.txt",
+        "policy.json",
+        "policy.npz",
+        "policy.onnx",
+        "provenance.json",
+        "README.md",
+    }
     assert expected <= {p.name for p in folder.iterdir()}
     figure = curriculum / "figures" / "training_curve_conflict_paper.png"
     assert figure.read_bytes() == (folder / "training_curve.png").read_bytes()
@@ -143,8 +236,21 @@ def test_packaging_writes_every_shipped_file(curriculum):
     # the rl-zoo layout of the fresh package: enjoy loads it as it loads the shipped one
     zoo_run = curriculum / "pretrained" / "rl_zoo" / "dqn" / f"{ENV}_1"
     assert (zoo_run / f"{ENV}.zip").resolve() == (folder / "model.zip").resolve()
-    enjoyed = zoo("enjoy", "--env", ENV, "-f", "pretrained/rl_zoo", "--exp-id", "1", "--no-render", "-n", "20",
-                  "--num-threads", "1", cwd=curriculum)
+    enjoyed = zoo(
+        "enjoy",
+        "--env",
+        ENV,
+        "-f",
+        "pretrained/rl_zoo",
+        "--exp-id",
+        "1",
+        "--no-render",
+        "-n",
+        "20",
+        "--num-threads",
+        "1",
+        cwd=curriculum,
+    )
     assert f"{ENV}_1/{ENV}.zip" in enjoyed
     report = json.loads((folder / "evaluation.json").read_text())
     assert [s["episodes"] for s in report["scores"]] == [20, 20, 20]

@@ -13,13 +13,36 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CONF = str(ROOT / "zoo_configs" / "dqn.yml")
 CONFLICT, FREE = "CADQN-Conflict-v0", "CADQN-ConflictFree-v0"
-TRAIN = [sys.executable, "-m", "rl_zoo3.train", "--algo", "dqn", "--gym-packages", "cadqn_sb3", "-conf", CONF,
-         "--num-threads", "1"]
-OPTIMIZE = [*TRAIN, "-optimize", "--sampler", "random", "--pruner", "none", "-n", "300", "--n-evaluations", "1",
-            "--eval-episodes", "5", "--no-optim-plots"]
+TRAIN = [
+    sys.executable,
+    "-m",
+    "rl_zoo3.train",
+    "--algo",
+    "dqn",
+    "--gym-packages",
+    "cadqn_sb3",
+    "-conf",
+    CONF,
+    "--num-threads",
+    "1",
+]
+OPTIMIZE = [
+    *TRAIN,
+    "-optimize",
+    "--sampler",
+    "random",
+    "--pruner",
+    "none",
+    "-n",
+    "300",
+    "--n-evaluations",
+    "1",
+    "--eval-episodes",
+    "5",
+    "--no-optim-plots",
+]
 #: rl-zoo's record_video has no --gym-packages: import the plugin, then run the script unchanged
-RECORD_VIDEO = [sys.executable, "-c",
-                "import cadqn_sb3, runpy; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"]
+RECORD_VIDEO = [sys.executable, "-c", "import cadqn_sb3, runpy; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"]
 
 
 def run(cmd, cwd, timeout=120):
@@ -36,12 +59,14 @@ def ok(cmd, cwd, timeout=120):
 def free_run(tmp_path_factory):
     """A 1,500-step conflict-free run in logs/dqn/CADQN-ConflictFree-v0_1 (Monitor CSVs)."""
     work = tmp_path_factory.mktemp("zoo_scripts")
-    ok([*TRAIN, "--env", FREE, "-n", "1500", "--hyperparams", "learning_starts:100", "-f", "logs",
-        "--log-interval", "-2"], work)
+    ok(
+        [*TRAIN, "--env", FREE, "-n", "1500", "--hyperparams", "learning_starts:100", "-f", "logs", "--log-interval", "-2"],
+        work,
+    )
     return work
 
 
-@pytest.mark.parametrize("env_id", [CONFLICT, FREE])
+@pytest.mark.parametrize("env_id", [pytest.param(CONFLICT, marks=pytest.mark.slow), FREE])  # one in the default run
 def test_optimize_runs_rl_zoos_dqn_search_space_and_writes_the_report(env_id, tmp_path):
     out = ok([*OPTIMIZE, "--env", env_id, "--n-trials", "2", "-f", "opt"], tmp_path)
     assert out.stderr.count("finished with value") == 2, out.stderr[-2000:]  # Optuna's log of each trial
@@ -51,14 +76,27 @@ def test_optimize_runs_rl_zoos_dqn_search_space_and_writes_the_report(env_id, tm
     assert {r["params_net_arch"] for r in rows} <= {"small", "medium", "big"}
 
 
+@pytest.mark.slow
 def test_several_workers_tune_one_study_in_optunas_rdb_storage(tmp_path):
     storage = f"sqlite:///{tmp_path / 'tune.db'}"
     # create the study first: workers that both find no database race to create its tables
-    ok([str(Path(sys.executable).parent / "optuna"), "create-study", "--storage", storage, "--study-name", "free",
-        "--direction", "maximize"], tmp_path)
+    ok(
+        [
+            str(Path(sys.executable).parent / "optuna"),
+            "create-study",
+            "--storage",
+            storage,
+            "--study-name",
+            "free",
+            "--direction",
+            "maximize",
+        ],
+        tmp_path,
+    )
     cmd = [*OPTIMIZE, "--env", FREE, "--n-trials", "2", "--storage", storage, "--study-name", "free", "-f", "opt"]
-    workers = [subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-               for _ in range(2)]
+    workers = [
+        subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
     outs = [w.communicate(timeout=120) for w in workers]
     assert [w.returncode for w in workers] == [0, 0], [o[1][-2000:] for o in outs]
     trials = optuna.load_study(study_name="free", storage=storage).trials
@@ -67,20 +105,38 @@ def test_several_workers_tune_one_study_in_optunas_rdb_storage(tmp_path):
     assert all(err.count("finished with value") == 2 for _, err in outs)
 
 
+@pytest.mark.slow
 def test_record_video_without_the_plugin_imported_fails_as_rl_zoo_has_no_gym_packages(free_run):
-    out = run([sys.executable, "-m", "rl_zoo3.record_video", "--algo", "dqn", "--env", FREE, "-f", "logs",
-               "--exp-id", "1", "-n", "20"], free_run)
+    out = run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.record_video",
+            "--algo",
+            "dqn",
+            "--env",
+            FREE,
+            "-f",
+            "logs",
+            "--exp-id",
+            "1",
+            "-n",
+            "20",
+        ],
+        free_run,
+    )
     assert out.returncode != 0 and f"KeyError: '{FREE}'" in out.stderr
 
 
+@pytest.mark.slow
 def test_record_video_through_the_documented_import_route_writes_a_video(free_run):
     assert f'python -c "{RECORD_VIDEO[2]}"' in (ROOT / "README.md").read_text()  # the route the README gives
-    ok([*RECORD_VIDEO, "--algo", "dqn", "--env", FREE, "-f", "logs", "--exp-id", "1", "-n", "40", "-o", "videos"],
-       free_run)
+    ok([*RECORD_VIDEO, "--algo", "dqn", "--env", FREE, "-f", "logs", "--exp-id", "1", "-n", "40", "-o", "videos"], free_run)
     (video,) = (free_run / "videos").glob("*.mp4")
     assert video.stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_the_monitor_csv_records_is_success(free_run):
     monitor = sorted((free_run / "logs" / "dqn" / f"{FREE}_1").glob("*.monitor.csv"))[0]  # one per env
     lines = monitor.read_text().splitlines()
@@ -101,6 +157,7 @@ print(len(lines), min(lines[0].get_ydata()), max(lines[0].get_ydata()))
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("y_axis", ["reward", "success"])
 def test_plot_train_draws_reward_and_success_curves(free_run, y_axis):
     args = ["-a", "dqn", "-e", FREE, "-f", "logs", "-w", "5", "-y", y_axis]
@@ -113,9 +170,26 @@ def test_plot_train_draws_reward_and_success_curves(free_run, y_axis):
         assert 0.0 <= float(low) <= float(high) <= 1.0
 
 
+@pytest.mark.slow
 def test_subproc_envs_with_self_play_are_refused_up_front_in_one_line(tmp_path):
-    out = run([*TRAIN, "--env", CONFLICT, "-n", "300", "--vec-env", "subproc", "--hyperparams", "n_envs:2",
-               "--eval-freq", "-1", "-f", "logs"], tmp_path)
+    out = run(
+        [
+            *TRAIN,
+            "--env",
+            CONFLICT,
+            "-n",
+            "300",
+            "--vec-env",
+            "subproc",
+            "--hyperparams",
+            "n_envs:2",
+            "--eval-freq",
+            "-1",
+            "-f",
+            "logs",
+        ],
+        tmp_path,
+    )
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert lines == [lines[0]] and "SelfPlayCallback" in lines[0] and "--vec-env dummy" in lines[0], out.stderr
@@ -123,7 +197,25 @@ def test_subproc_envs_with_self_play_are_refused_up_front_in_one_line(tmp_path):
     assert not list((tmp_path / "logs" / "dqn").glob("*/*.zip"))  # nothing trained
 
 
+@pytest.mark.slow
 def test_subproc_envs_train_the_conflict_free_policy(tmp_path):
-    ok([*TRAIN, "--env", FREE, "-n", "300", "--vec-env", "subproc", "--hyperparams", "n_envs:2",
-        "learning_starts:50", "--eval-freq", "-1", "-f", "logs"], tmp_path)
+    ok(
+        [
+            *TRAIN,
+            "--env",
+            FREE,
+            "-n",
+            "300",
+            "--vec-env",
+            "subproc",
+            "--hyperparams",
+            "n_envs:2",
+            "learning_starts:50",
+            "--eval-freq",
+            "-1",
+            "-f",
+            "logs",
+        ],
+        tmp_path,
+    )
     assert (tmp_path / "logs" / "dqn" / f"{FREE}_1" / f"{FREE}.zip").exists()

@@ -1,10 +1,17 @@
-"""A stand-in for the exported DQN policies, for runtime tests (not a shipped default):
-a masked greedy step toward the target read from the sign state."""
+"""Stand-ins the tests share: a greedy policy in place of the exported DQN policies (not a
+shipped default), and the command line that runs ``cadqn study`` with it in a fresh process.
+
+The study doubles are top-level functions so that spawned study workers can unpickle them.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from cadqn_sb3.core import CLOCKWISE, CONFLICT_STATE_SIZE, FREE_STATE_SIZE, MOVES, Action
-from cadqn_sb3.runtime import DecisionPolicy, PolicyPair
+from cadqn_sb3.runtime import PolicyPair
 
 
 class GreedyPolicy:
@@ -39,15 +46,17 @@ class GreedyPolicy:
         corner read from the mask; a mission's mask may also forbid on-board moves, and
         then any corner whose on-board moves include the allowed ones)."""
         out = np.zeros(masks.shape, dtype=bool)
-        for row, (state, mask) in enumerate(zip(states, masks)):
-            on_board = [[0 <= xy[0] + MOVES[a, 0] <= 1 and 0 <= xy[1] + MOVES[a, 1] <= 1 for a in range(4)] for xy in CLOCKWISE]
+        for row, (state, mask) in enumerate(zip(states, masks, strict=True)):
+            on_board = [
+                [0 <= xy[0] + MOVES[a, 0] <= 1 and 0 <= xy[1] + MOVES[a, 1] <= 1 for a in range(4)] for xy in CLOCKWISE
+            ]
             exact = [c for c in range(4) if list(mask[:4]) == on_board[c]]
             within = [c for c in range(4) if all(on_board[c][a] or not mask[a] for a in range(4))]
             corner = (exact or within)[0]
             for a in np.flatnonzero(mask[:4]):
                 dest = CLOCKWISE[corner] + MOVES[a]
                 slot = (int(np.flatnonzero((CLOCKWISE == dest).all(axis=1))[0]) - corner) % 4
-                out[row, a] = bool(np.any(state[3 * slot: 3 * slot + 3]))
+                out[row, a] = bool(np.any(state[3 * slot : 3 * slot + 3]))
         return out
 
 
@@ -56,9 +65,36 @@ def greedy_pair() -> PolicyPair:
     return PolicyPair(GreedyPolicy("conflict"), GreedyPolicy("conflict_free"))
 
 
-def test_double_follows_the_protocol_and_the_masks():
-    policy = GreedyPolicy("conflict_free")
-    assert isinstance(policy, DecisionPolicy)
-    states = np.array([[1, 0], [1, -1], [0, 0], [-1, 1]], dtype=np.float32)
-    masks = np.array([[1, 1, 0, 1, 1], [1, 1, 0, 1, 1], [1, 1, 1, 1, 1], [0, 1, 1, 1, 1]], dtype=bool)
-    assert policy.act(states, masks).tolist() == [Action.UP, Action.UP, Action.STAY, Action.DOWN]  # sidestep, progress, stay, progress
+TESTS = Path(__file__).resolve().parent
+WITH_DOUBLE = """
+import sys
+sys.path.insert(0, {tests!r})
+import doubles
+import cadqn_sb3.cli.study as study_cli
+study_cli.mission_policies = doubles.double_pair
+study_cli.conflict_policies = doubles.double_conflict
+from cadqn_sb3 import cli
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def double_pair(conflict: str, free: str) -> PolicyPair:
+    """The greedy double in place of ``load_policy_pair(conflict, free)``."""
+    return greedy_pair()
+
+
+def double_conflict(specs: tuple[str, ...]) -> dict[str, GreedyPolicy]:
+    """The greedy conflict double under every requested name."""
+    return {spec: GreedyPolicy("conflict") for spec in specs}
+
+
+def study_command(*args: str, double: bool = True) -> list[str]:
+    """The argv of ``cadqn study ARGS`` in a fresh interpreter (with the doubles, or real)."""
+    if double:
+        return [sys.executable, "-c", WITH_DOUBLE.format(tests=str(TESTS)), "study", *args]
+    return [sys.executable, "-m", "cadqn_sb3.cli", "study", *args]
+
+
+def cadqn_study(*args: str, double: bool = True, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run ``cadqn study ARGS`` to the end."""
+    return subprocess.run(study_command(*args, double=double), capture_output=True, text=True, timeout=timeout)
