@@ -1,9 +1,13 @@
 """Small artefacts the tests share, made on the spot: an untrained SB3 checkpoint, a
-hand-written portable policy and its files, and a tiny study run with the greedy double."""
+hand-written portable policy and its files, a tiny study (in process, or as ``cadqn study``
+arguments) run with the greedy double, and the wheel of this source tree."""
 
 import hashlib
 import io
 import json
+import shutil
+import subprocess
+import sys
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -131,3 +135,28 @@ def run_tiny(out: Path, **kw):
     """Run :data:`TINY` (study seed 7, one worker unless ``workers`` is given) into ``out``."""
     kw.setdefault("workers", 1)
     return run_study(TINY, RUNS, 7, out, loader=LOADER, progress=False, **kw)
+
+
+def tiny_study_argv(runs: int, robots: tuple[int, ...]) -> list[str]:
+    """``cadqn study`` arguments for ``time_vs_robots`` with ``runs`` short missions per
+    swarm size in ``robots``, 3 targets in a 40 x 40 m area, on two workers."""
+    return [
+        "time_vs_robots", "--runs", str(runs), "--robots", *map(str, robots), "--targets", "3", "--area", "40", "40",
+        "--time-limit", "30", "--no-progress", "--workers", "2",
+    ]  # fmt: skip
+
+
+ROOT = Path(__file__).resolve().parents[1]
+#: What a copy of the source tree for a wheel build leaves out.
+NOT_SHIPPED = (".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis")
+
+
+def build_wheel(work: Path) -> Path:
+    """Copy this source tree to ``work/src``, build its wheel there (no dependencies, no
+    build isolation) into ``work/dist`` and return the wheel's path."""
+    shutil.copytree(ROOT, work / "src", symlinks=True, ignore=shutil.ignore_patterns(*NOT_SHIPPED))
+    argv = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(work / "dist")]
+    build = subprocess.run([*argv, str(work / "src")], capture_output=True, text=True, check=False, timeout=300)
+    assert build.returncode == 0, build.stderr[-3000:]
+    (wheel,) = (work / "dist").glob("cadqn_sb3-*.whl")
+    return wheel

@@ -15,6 +15,7 @@ import yaml
 import cadqn_sb3
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 from cadqn_sb3.training import pretrained
+from factories import build_wheel
 
 ROOT = Path(__file__).resolve().parents[1]
 ZOO = cadqn_sb3.pretrained_zoo_folder()
@@ -163,34 +164,7 @@ def test_refresh_refuses_a_policy_folder_without_its_files(tmp_path):
 
 @pytest.mark.slow
 def test_the_wheel_carries_the_layout_and_the_cards(tmp_path):
-    shutil.copytree(
-        ROOT,
-        tmp_path / "src",
-        symlinks=True,
-        ignore=shutil.ignore_patterns(
-            ".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis"
-        ),
-    )
-    build = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--no-deps",
-            "--no-build-isolation",
-            "-q",
-            "-w",
-            str(tmp_path / "dist"),
-            str(tmp_path / "src"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
-    )
-    assert build.returncode == 0, build.stderr[-3000:]
-    (wheel,) = (tmp_path / "dist").glob("cadqn_sb3-*.whl")
+    wheel = build_wheel(tmp_path)
     with zipfile.ZipFile(wheel) as whl:
         names = set(whl.namelist())
         for name, (env_id, exp_id) in LAYOUT.items():

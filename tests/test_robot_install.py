@@ -4,7 +4,6 @@ loads a shipped policy with the numpy runner, runs a swarm mission, and finds th
 wheel's zoo_configs."""
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -13,12 +12,12 @@ import numpy as np
 import pytest
 import scipy
 
+from factories import build_wheel
+
 ROOT = Path(__file__).resolve().parents[1]
 STATE = [1, -1, 1, -1, 1, 0, 0, 0, 0, 0, 0, 0]
 MASK = [False, False, True, True, True]
 HEAVY = ("torch", "stable_baselines3", "gymnasium", "pettingzoo", "rl_zoo3", "matplotlib", "tqdm")
-NOT_SHIPPED = (".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis")
-
 ON_THE_ROBOT = (
     """
 import importlib, importlib.util, json, sys
@@ -55,26 +54,7 @@ def robot_python(tmp_path_factory) -> Path:
     """A venv with numpy and scipy only (the test's own copies, linked in) and the
     cadqn-sb3 wheel built from this tree, installed with ``--no-deps``."""
     work = tmp_path_factory.mktemp("robot")
-    shutil.copytree(ROOT, work / "src", symlinks=True, ignore=shutil.ignore_patterns(*NOT_SHIPPED))
-    build = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--no-deps",
-            "--no-build-isolation",
-            "-q",
-            "-w",
-            str(work / "dist"),
-            str(work / "src"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert build.returncode == 0, build.stderr[-3000:]
-    (wheel,) = (work / "dist").glob("cadqn_sb3-*.whl")
+    wheel = build_wheel(work)
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(work / "venv")], check=True, timeout=120)
     python = work / "venv" / "bin" / "python"
     # "pip install numpy scipy" without a network: link this interpreter's copies in

@@ -10,6 +10,7 @@ import time
 import pytest
 
 from doubles import cadqn_study, study_command
+from factories import tiny_study_argv
 
 SMALL = ["--robots", "3", "4", "--targets", "3", "--area", "40", "40", "--time-limit", "20", "--no-progress"]
 
@@ -93,25 +94,7 @@ def test_the_conflict_study_scores_batches_of_cases(tmp_path):
 
 @pytest.mark.slow
 def test_a_killed_study_resumes_to_the_same_csv(tmp_path):
-    args = [
-        "time_vs_robots",
-        "--runs",
-        "4",
-        "--robots",
-        "3",
-        "4",
-        "5",
-        "--targets",
-        "3",
-        "--area",
-        "40",
-        "40",
-        "--time-limit",
-        "30",
-        "--no-progress",
-        "--workers",
-        "2",
-    ]
+    args = tiny_study_argv(4, (3, 4, 5))
     whole = cadqn_study(*args, "--out", str(tmp_path / "whole"))
     assert whole.returncode == 0, whole.stderr
     table = tmp_path / "cut" / "time_vs_robots.csv"

@@ -14,7 +14,7 @@ import pytest
 
 from cadqn_sb3.studies.runner import lock_folder
 from doubles import study_command
-from factories import RUNS, run_tiny
+from factories import RUNS, run_tiny, tiny_study_argv
 
 
 @pytest.fixture(scope="module")
@@ -138,26 +138,7 @@ def test_a_result_value_that_cannot_be_read_is_refused_naming_its_row(tmp_path, 
 
 @pytest.mark.slow
 def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
-    args = [
-        "time_vs_robots",
-        "--runs",
-        "6",
-        "--robots",
-        "3",
-        "4",
-        "--targets",
-        "3",
-        "--area",
-        "40",
-        "40",
-        "--time-limit",
-        "30",
-        "--no-progress",
-        "--workers",
-        "2",
-        "--out",
-        str(tmp_path),
-    ]
+    args = [*tiny_study_argv(6, (3, 4)), "--out", str(tmp_path)]
     proc = subprocess.Popen(study_command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     table = tmp_path / "time_vs_robots.csv"
     deadline = time.monotonic() + 60
@@ -174,25 +155,7 @@ def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
 
 
-KILL_ARGS = [
-    "time_vs_robots",
-    "--runs",
-    "4",
-    "--robots",
-    "3",
-    "4",
-    "5",
-    "--targets",
-    "3",
-    "--area",
-    "40",
-    "40",
-    "--time-limit",
-    "30",
-    "--no-progress",
-    "--workers",
-    "2",
-]
+KILL_ARGS = tiny_study_argv(4, (3, 4, 5))
 
 
 def _default_sigint() -> None:

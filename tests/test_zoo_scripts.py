@@ -43,6 +43,8 @@ OPTIMIZE = [
 ]
 #: rl-zoo's record_video has no --gym-packages: import the plugin, then run the script unchanged
 RECORD_VIDEO = [sys.executable, "-c", "import cadqn_sb3, runpy; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"]
+#: A short rl-zoo training on two subprocess envs (more ``--hyperparams`` may follow).
+SUBPROC_TRAIN = [*TRAIN, "-n", "300", "--vec-env", "subproc", "--hyperparams", "n_envs:2"]
 
 
 def run(cmd, cwd, timeout=120):
@@ -173,21 +175,7 @@ def test_plot_train_draws_reward_and_success_curves(free_run, y_axis):
 @pytest.mark.slow
 def test_subproc_envs_with_self_play_are_refused_up_front_in_one_line(tmp_path):
     out = run(
-        [
-            *TRAIN,
-            "--env",
-            CONFLICT,
-            "-n",
-            "300",
-            "--vec-env",
-            "subproc",
-            "--hyperparams",
-            "n_envs:2",
-            "--eval-freq",
-            "-1",
-            "-f",
-            "logs",
-        ],
+        [*SUBPROC_TRAIN, "--env", CONFLICT, "--eval-freq", "-1", "-f", "logs"],
         tmp_path,
     )
     assert out.returncode == 2
@@ -200,22 +188,7 @@ def test_subproc_envs_with_self_play_are_refused_up_front_in_one_line(tmp_path):
 @pytest.mark.slow
 def test_subproc_envs_train_the_conflict_free_policy(tmp_path):
     ok(
-        [
-            *TRAIN,
-            "--env",
-            FREE,
-            "-n",
-            "300",
-            "--vec-env",
-            "subproc",
-            "--hyperparams",
-            "n_envs:2",
-            "learning_starts:50",
-            "--eval-freq",
-            "-1",
-            "-f",
-            "logs",
-        ],
+        [*SUBPROC_TRAIN, "learning_starts:50", "--env", FREE, "--eval-freq", "-1", "-f", "logs"],
         tmp_path,
     )
     assert (tmp_path / "logs" / "dqn" / f"{FREE}_1" / f"{FREE}.zip").exists()
