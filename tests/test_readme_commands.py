@@ -103,9 +103,11 @@ def test_make_test_runs_this_suite():
 
 
 #: Runs ``python -m MODULE ARGS`` unchanged, then reports torch's thread count.
-THREADS = ("import atexit, runpy, sys, torch; module = sys.argv.pop(1); "
-           "atexit.register(lambda: print('torch threads:', torch.get_num_threads())); "
-           "runpy.run_module(module, run_name='__main__', alter_sys=True)")
+THREADS = (
+    "import atexit, runpy, sys, torch; module = sys.argv.pop(1); "
+    "atexit.register(lambda: print('torch threads:', torch.get_num_threads())); "
+    "runpy.run_module(module, run_name='__main__', alter_sys=True)"
+)
 
 
 @pytest.mark.slow  # about a minute: trains 1,500 steps (tests/test_zoo_pipeline.py trains by default)
