@@ -1,7 +1,13 @@
 """The robot-side install (README, "Robot-side install"): numpy and scipy, then the
 cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
-loads a shipped policy with the numpy runner, runs a swarm mission, and finds the
-wheel's zoo_configs."""
+loads a shipped policy with the numpy runner, runs a swarm mission, finds the wheel's
+zoo_configs, and its ``cadqn`` command starts: ``--version``, ``--help``, ``mission`` (the
+same summary as the full install) and ``study`` run, and a command that needs torch or
+Gymnasium says so in one line.
+
+The wheel build and venv take a minute on a busy machine (``slow``); the fast check runs
+the same commands on this tree with numpy and scipy alone on ``sys.path`` (``python -S``:
+no site-packages)."""
 
 import json
 import shutil
@@ -47,6 +53,29 @@ print(json.dumps(result.summary(), sort_keys=True, default=str))
 """
 
 
+def link_numpy_and_scipy(folder: Path) -> Path:
+    """``folder`` holding links to this interpreter's numpy and scipy (the packages, their
+    .libs and dist-info): "pip install numpy scipy" without a network."""
+    folder.mkdir()
+    for package in (np, scipy):
+        home = Path(package.__file__).parent
+        for entry in home.parent.glob(f"{package.__name__}*"):
+            if entry.name.split("-")[0].split(".")[0] == package.__name__:
+                (folder / entry.name).symlink_to(entry)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def bare_cadqn(tmp_path_factory) -> list[str]:
+    """The ``cadqn`` command of this tree on an interpreter that sees numpy, scipy and the
+    standard library only (``-I -S``: no site-packages, no PYTHONPATH)."""
+    path = link_numpy_and_scipy(tmp_path_factory.mktemp("bare") / "site")
+    (path / "cadqn_sb3").symlink_to(ROOT / "cadqn_sb3")
+    start = (f"import sys, runpy; sys.path.insert(0, {str(path)!r}); sys.argv[0] = 'cadqn'; "
+             "runpy.run_module('cadqn_sb3.cli', run_name='__main__')")
+    return [sys.executable, "-I", "-S", "-c", start]
+
+
 @pytest.fixture(scope="module")
 def robot_python(tmp_path_factory) -> Path:
     """A venv with numpy and scipy only (the test's own copies, linked in) and the
@@ -59,14 +88,7 @@ def robot_python(tmp_path_factory) -> Path:
     (wheel,) = (work / "dist").glob("cadqn_sb3-*.whl")
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(work / "venv")], check=True, timeout=120)
     python = work / "venv" / "bin" / "python"
-    # "pip install numpy scipy" without a network: link this interpreter's copies in
-    scientific = work / "numpy_scipy"
-    scientific.mkdir()
-    for package in (np, scipy):
-        home = Path(package.__file__).parent
-        for entry in home.parent.glob(f"{package.__name__}*"):  # the package, its .libs and dist-info
-            if entry.name.split("-")[0].split(".")[0] == package.__name__:
-                (scientific / entry.name).symlink_to(entry)
+    scientific = link_numpy_and_scipy(work / "numpy_scipy")
     robot_site = Path(subprocess.check_output(
         [str(python), "-I", "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True).strip())
     (robot_site / "numpy_scipy.pth").write_text(f"{scientific}\n")
@@ -84,6 +106,54 @@ def on_robot(python: Path, code: str) -> str:
     return done.stdout.strip().splitlines()[-1]
 
 
+def cadqn(command: list[str], *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([*command, *args], capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+def check_the_robot_command(command: list[str], work: Path) -> None:
+    """``--version``, ``--help``, ``mission`` (its JSON summary equal to the full install's)
+    and the one-line refusal of the commands that need torch or Gymnasium."""
+    from cadqn_sb3 import __version__
+
+    assert cadqn(command, "--version", cwd=work).stdout.strip() == f"cadqn {__version__}"
+    helped = cadqn(command, "--help", cwd=work)
+    assert helped.returncode == 0 and all(name in helped.stdout for name in ("evaluate", "mission", "study"))
+    mission = ["mission", "--robots", "3", "--seed", "0", "--json"]
+    robot = cadqn(command, *mission, "robot.json", cwd=work)
+    assert robot.returncode == 0, robot.stderr[-3000:]
+    full = subprocess.run([sys.executable, "-m", "cadqn_sb3", *mission, str(work / "full.json")], capture_output=True,
+                          text=True, timeout=300)
+    assert full.returncode == 0, full.stderr[-3000:]
+    assert json.loads((work / "robot.json").read_text()) == json.loads((work / "full.json").read_text())
+    assert robot.stdout.splitlines()[:-1] == full.stdout.splitlines()[:-1]  # the same summary (last line: the file)
+    for name in ("evaluate", "export", "games"):
+        refused = cadqn(command, name, "model.zip", cwd=work)
+        assert refused.returncode == 2 and "Traceback" not in refused.stderr
+        (line,) = refused.stderr.strip().splitlines()
+        assert line.startswith(f"cadqn {name}: error: needs ") and "not installed" in line
+    no_picture = cadqn(command, "mission", "--png", "m.png", cwd=work)
+    assert no_picture.returncode == 2 and no_picture.stderr.strip() == (
+        "cadqn mission: error: --png needs matplotlib, which is not installed (pip install matplotlib)")
+
+
+def test_the_cadqn_command_starts_and_runs_missions_with_numpy_and_scipy_only(bare_cadqn, tmp_path):
+    check_the_robot_command(bare_cadqn, tmp_path)
+
+
+def test_a_study_runs_with_numpy_and_scipy_only_and_says_it_draws_no_figure(bare_cadqn, tmp_path):
+    done = cadqn(bare_cadqn, "study", "mrt_share", "--runs", "1", "--workers", "1", "--targets", "3", "--time-limit", "60",
+                 "--out", "s", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "s" / "mrt_share_summary.csv").is_file() and not (tmp_path / "s" / "mrt_share.png").exists()
+    assert "no mrt_share.png: matplotlib is not installed" in done.stdout
+
+
+@pytest.mark.slow
+def test_the_wheels_cadqn_command_on_the_robot(robot_python, tmp_path):
+    check_the_robot_command([str(robot_python.parent / "cadqn")], tmp_path)
+
+
+@pytest.mark.slow
 def test_a_robot_with_numpy_and_scipy_only_runs_a_shipped_policy(robot_python):
     from cadqn_sb3.portable import load_pretrained
 
@@ -94,11 +164,13 @@ def test_a_robot_with_numpy_and_scipy_only_runs_a_shipped_policy(robot_python):
     assert out["action"] == expected
 
 
+@pytest.mark.slow
 def test_the_wheel_carries_the_zoo_configs(robot_python):
     out = json.loads(on_robot(robot_python, ON_THE_ROBOT))
     assert out["zoo_config"] == (ROOT / "zoo_configs" / "dqn.yml").read_text()
 
 
+@pytest.mark.slow
 def test_a_robot_with_numpy_and_scipy_only_runs_a_mission(robot_python):
     from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
     from cadqn_sb3.runtime.policies import load_policy_pair

@@ -3,12 +3,12 @@
 import argparse
 import json
 import sys
-from dataclasses import asdict
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, int_in, seed
+from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.files import check_output, write_text
-from cadqn_sb3.training.evaluation import evaluate_conflict, evaluate_conflict_free, load_checkpoint
+from cadqn_sb3.training.evaluation import MASKED_COUNTS, ROBOT_COUNTS, evaluate_actor, evaluation_report, load_checkpoint, score_table
 
 
 #: Most instances per setting (100 x the paper's 10,000).
@@ -20,7 +20,7 @@ MAX_MASKED = 23
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
-        help="score a checkpoint (SB3 .zip or exported policy .json) on random game instances",
+        help=SUMMARIES["evaluate"],
         description="Play N random instances per robot count with every robot on the policy (greedy, masked) "
         "and report collision-free rate, solved rate, mean return and mean gap to the exact optimum "
         "(conflict game), or reach rate and path length over the shortest path (conflict-free game).",
@@ -62,23 +62,11 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--masked: {args.checkpoint} is a conflict policy; --masked is for conflict-free policies (use --robots)")
     if actor.game == "conflict_free" and args.robots is not None:
         raise CliError(f"--robots: {args.checkpoint} is a conflict-free policy (one robot); --robots is for conflict policies (use --masked)")
-    robots, masked = args.robots or [2, 3, 4], args.masked if args.masked is not None else [0, 2]
+    robots, masked = args.robots or ROBOT_COUNTS, args.masked if args.masked is not None else MASKED_COUNTS
     act = actor.act if hasattr(actor, "act") else actor
-    report = {"checkpoint": str(args.checkpoint), "game": actor.game, "obs_mode": actor.obs_mode, "seed": args.seed}
-    if actor.game == "conflict":
-        scores = [evaluate_conflict(act, n, args.episodes, seed=args.seed + n) for n in robots]
-        print(f"{'robots':>6} {'episodes':>8} {'collision-free':>14} {'solved':>8} {'return':>8} {'optimum':>8} {'gap':>7}")
-        for s in scores:
-            print(
-                f"{s.n_robots:>6} {s.episodes:>8} {s.collision_free:>14.2%} {s.solved:>8.2%} "
-                f"{s.mean_return:>8.3f} {s.mean_optimal_return:>8.3f} {s.mean_gap:>7.3f}"
-            )
-    else:
-        scores = [evaluate_conflict_free(act, args.episodes, seed=args.seed + m, n_masked=m) for m in masked]
-        print(f"{'masked':>6} {'episodes':>8} {'reached':>8} {'path/shortest':>13} {'return':>8}")
-        for s in scores:
-            print(f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}")
-    report["scores"] = [asdict(s) for s in scores]
+    scores = evaluate_actor(act, actor.game, args.episodes, args.seed, robots, masked)
+    print(score_table(scores))
+    report = evaluation_report(str(args.checkpoint), actor, args.seed, scores)
     if args.json:
         write_text(args.json, json.dumps(report, indent=2) + "\n")
         print(f"wrote {args.json}", file=sys.stderr)

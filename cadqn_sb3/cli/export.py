@@ -4,6 +4,7 @@ import argparse
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, add_trust_checkpoint
+from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.files import check_output
 
 
@@ -11,7 +12,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``export`` on the ``cadqn`` subcommand parser ``sub``."""
     p = sub.add_parser(
         "export",
-        help="turn an SB3 .zip checkpoint into a portable policy (.json + .npz, optionally .onnx)",
+        help=SUMMARIES["export"],
         description="Write the policy in CHECKPOINT as POLICY.json (header: game, observation mode, sizes, "
         "action names, layers, provenance, weights hash) and POLICY.npz (weights), which "
         "cadqn_sb3.portable runs with numpy only. The export is checked against the "

@@ -8,13 +8,14 @@ import numpy as np
 
 import cadqn_sb3
 from cadqn_sb3.cli.args import int_in, seed
+from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.files import atomic_path, check_output_folder
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "games",
-        help="render an episode of each training game (solver teammates, shortest-path walker)",
+        help=SUMMARIES["games"],
         description="Play one episode of CADQN-Conflict-v0 (all robots on the exact solver's plan) "
         "and of CADQN-ConflictFree-v0 (a shortest-path walker), print them as text and save a PNG strip of each.",
     )

@@ -10,10 +10,12 @@ value or a failure leaves nothing half-written.
 """
 
 import argparse
+import importlib.util
 import json
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, int_in, seed
+from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.files import check_output, write_text
 from cadqn_sb3.planners import PLANNER_FACTORIES, USES_POLICIES, make_planner
 from cadqn_sb3.portable.shipped import aliases
@@ -26,6 +28,8 @@ from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
 
 _D = MissionConfig()
+#: The pip name of each package a picture option needs.
+PIP_NAMES = {"matplotlib": "matplotlib", "PIL": "pillow"}
 
 
 def _fail_spec(text: str) -> tuple[int, float]:
@@ -99,7 +103,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``cadqn mission``."""
     p = sub.add_parser(
         "mission",
-        help="run one swarm search-and-neutralise mission with the exported CA-DQN policies",
+        help=SUMMARIES["mission"],
         description=__doc__.splitlines()[0].split(": ", 1)[1],
     )
     for option, field, kwargs, text in MISSION_OPTIONS:
@@ -171,11 +175,9 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     for path, option in ((args.json, "--json"), (args.png, "--png"), (args.gif, "--gif"), (args.trace, "--trace")):
         check_output(path, option, create_folders=False)
-    if args.gif is not None:
-        try:
-            import PIL  # noqa: F401
-        except ImportError:
-            raise CliError("--gif needs pillow (pip install pillow)") from None
+    for option, path, package in (("--png", args.png, "matplotlib"), ("--gif", args.gif, "matplotlib"), ("--gif", args.gif, "PIL")):
+        if path is not None and importlib.util.find_spec(package) is None:
+            raise CliError(f"{option} needs {package}, which is not installed (pip install {PIP_NAMES[package]})")
     if config.planner not in USES_POLICIES:
         for option, value in (("--conflict-policy", args.conflict_policy), ("--free-policy", args.free_policy)):
             if value is not None:

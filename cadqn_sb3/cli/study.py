@@ -14,6 +14,7 @@ from functools import partial
 from pathlib import Path
 
 from cadqn_sb3.cli.args import CliError, int_in, positive_int, seed
+from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.cli.mission import name_option
 from cadqn_sb3.files import check_output_folder
 from cadqn_sb3.portable.shipped import aliases
@@ -52,7 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``cadqn study``."""
     p = sub.add_parser(
         "study",
-        help="regenerate one of the paper's studies (CSV + PNG), resumable",
+        help=SUMMARIES["study"],
         description=__doc__.splitlines()[0].split(": ", 1)[1],
         epilog=_listing(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -145,5 +146,5 @@ def run(args: argparse.Namespace) -> int:
     for row in read_rows(output.summary)[1]:
         print("  " + ", ".join(f"{k}={_short(v)}" for k, v in row.items()))
     for path in (output.table, output.summary, output.figure):
-        print(f"wrote {path}")
+        print(f"wrote {path}" if path is not None else f"no {study.name}.png: matplotlib is not installed")
     return 0

@@ -1,10 +1,16 @@
 """The studies' figures, like the paper's: mean +- std against the swept setting.
 matplotlib (Agg backend) is imported only when a figure is drawn."""
 
+import importlib.util
 from pathlib import Path
 from typing import Any
 
 from cadqn_sb3.files import atomic_path
+
+
+def can_draw() -> bool:
+    """Whether matplotlib is installed (the robot-side install has numpy and scipy only)."""
+    return importlib.util.find_spec("matplotlib") is not None
 
 
 def _pyplot():

@@ -35,13 +35,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
+try:
+    from tqdm import tqdm
+except ImportError:  # the robot-side install (numpy and scipy only): no progress bar
+    tqdm = None
 
 try:
     import fcntl
 except ImportError:  # not POSIX (Windows): no folder lock
     fcntl = None
 
+from cadqn_sb3.studies.figures import can_draw
 from cadqn_sb3.studies.study import Loader, Study, Task, run_seed
 from cadqn_sb3.studies.table import CheckedTable, RowAppender, check_table, read_rows, write_table
 
@@ -50,12 +54,12 @@ HASH_COLUMN = "config_hash"
 
 @dataclass(frozen=True)
 class StudyOutput:
-    """Where a study wrote its table, summary and figure, and how many tasks it found
-    done (``resumed``) and ran now (``ran``)."""
+    """Where a study wrote its table, summary and figure (None where matplotlib is not
+    installed), and how many tasks it found done (``resumed``) and ran now (``ran``)."""
 
     table: Path
     summary: Path
-    figure: Path
+    figure: Path | None
     resumed: int
     ran: int
 
@@ -237,14 +241,15 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
         results = pool.imap_unordered(_work, todo)
     else:
         results = (_execute(study, resources, t) for t in todo)
-    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress)
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress) if tqdm else None
     try:
         for row in results:
             if appender is None:
                 appender = RowAppender(table, columns or list(row))
             appender.append(row)
             written += 1
-            bar.update()
+            if bar is not None:
+                bar.update()
             if on_row is not None:
                 on_row(written)
     finally:
@@ -255,12 +260,13 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
             results.close()  # a Ray generator: cancel what is left, shut Ray down
         if appender is not None:
             appender.close()
-        bar.close()
+        if bar is not None:
+            bar.close()
     columns, rows = read_rows(table)
     rows = _sorted_rows(tasks, rows)
     write_table(table, columns, rows)
     planned = {(t.label, t.run) for t in tasks}
     summary = _summarise(study, [r for r in rows if (r["setting"], int(r["run"])) in planned], table)
     summary_path = write_table(out / f"{study.name}_summary.csv", list(summary[0]) if summary else ["setting"], summary)
-    figure = study.plot(summary, out / f"{study.name}.png")
+    figure = study.plot(summary, out / f"{study.name}.png") if can_draw() else None
     return StudyOutput(table, summary_path, figure, len(done), written)
