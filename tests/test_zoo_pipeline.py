@@ -128,7 +128,7 @@ def test_packaging_writes_every_shipped_file(curriculum):
     )
     assert tuned.returncode == 0, tuned.stderr[-3000:]
     out = subprocess.run(
-        [sys.executable, "-m", "cadqn_sb3.training.pretrained", "--logs", "logs", "--out", "pretrained",
+        [sys.executable, "-m", "cadqn_sb3.export.pretrained", "--logs", "logs", "--out", "pretrained",
          "--only", "conflict_paper", "--episodes", "20", "--figures", "figures"],
         cwd=curriculum, capture_output=True, text=True, timeout=600,
     )
@@ -148,8 +148,16 @@ def test_packaging_writes_every_shipped_file(curriculum):
     assert f"{ENV}_1/{ENV}.zip" in enjoyed
     report = json.loads((folder / "evaluation.json").read_text())
     assert [s["episodes"] for s in report["scores"]] == [20, 20, 20]
+    assert report["checkpoint"] == "model.zip"  # the same report wherever the folder lies
+    # the packaging scores as `cadqn evaluate` does, without going through the command
+    evaluated = cadqn("evaluate", "model.zip", "--episodes", "20", "--seed", "0", "--json", "again.json", cwd=folder)
+    assert evaluated.returncode == 0, evaluated.stderr
+    assert json.loads((folder / "again.json").read_text()) == report
+    assert (folder / "evaluation.txt").read_text() == f"$ cadqn evaluate model.zip --episodes 20 --seed 0\n{evaluated.stdout}"
     provenance = json.loads((folder / "provenance.json").read_text())
     assert [s["stage"] for s in provenance["stages"]] == ["paper_2", "paper_3", "paper_mixed"]
+    assert [s["n_timesteps"] for s in provenance["stages"]] == [400, 400, 400]  # each stage's -n
+    assert "| `paper_mixed` | 400 |" in (folder / "README.md").read_text()
     # the fine-tune's network ships, and its record is in the provenance
     assert (folder / "model.zip").read_bytes() == (curriculum / "logs" / "paper_fine_tune" / "best_model.zip").read_bytes()
     assert provenance["fine_tune"]["config"]["restarts"] == 1

@@ -7,8 +7,8 @@ states ``(k, d)`` (12 or 2 numbers), bool masks ``(k, 5)``: an SB3 model through
 :class:`SB3Actor`, or an exported policy from :mod:`cadqn_sb3.portable`.
 """
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -125,6 +125,52 @@ def evaluate_conflict_free(
         mean_path_ratio=float(np.mean(ratios)) if ratios else float("nan"),
         mean_return=float(np.mean(returns)),
     )
+
+
+#: The robot counts and masked-node counts scored unless told otherwise.
+ROBOT_COUNTS = (2, 3, 4)
+MASKED_COUNTS = (0, 2)
+
+
+def evaluate_actor(
+    actor: Actor, game: str, episodes: int, seed: int,
+    robots: Sequence[int] = ROBOT_COUNTS, masked: Sequence[int] = MASKED_COUNTS,
+) -> list[ConflictScore] | list[ConflictFreeScore]:
+    """The scores ``cadqn evaluate`` reports: one per robot count (conflict game, the
+    draws seeded ``seed + n``) or per masked-node count (conflict-free, ``seed + m``).
+
+    :param game: ``"conflict"`` or ``"conflict_free"``, the game ``actor`` plays.
+    """
+    if game == "conflict":
+        return [evaluate_conflict(actor, n, episodes, seed=seed + n) for n in robots]
+    if game == "conflict_free":
+        return [evaluate_conflict_free(actor, episodes, seed=seed + m, n_masked=m) for m in masked]
+    raise ValueError(f"game must be 'conflict' or 'conflict_free', got {game!r}")
+
+
+def score_table(scores: Sequence[ConflictScore] | Sequence[ConflictFreeScore]) -> str:
+    """The scores as ``cadqn evaluate`` prints them: a header line and one line per score."""
+    if scores and isinstance(scores[0], ConflictScore):
+        lines = [f"{'robots':>6} {'episodes':>8} {'collision-free':>14} {'solved':>8} {'return':>8} {'optimum':>8} {'gap':>7}"]
+        lines += [
+            f"{s.n_robots:>6} {s.episodes:>8} {s.collision_free:>14.2%} {s.solved:>8.2%} "
+            f"{s.mean_return:>8.3f} {s.mean_optimal_return:>8.3f} {s.mean_gap:>7.3f}"
+            for s in scores
+        ]
+    else:
+        lines = [f"{'masked':>6} {'episodes':>8} {'reached':>8} {'path/shortest':>13} {'return':>8}"]
+        lines += [f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}" for s in scores]
+    return "\n".join(lines)
+
+
+def evaluation_report(checkpoint: str, actor, seed: int, scores: Sequence[ConflictScore] | Sequence[ConflictFreeScore]) -> dict:
+    """The JSON report of ``cadqn evaluate --json``: what was scored and its scores.
+
+    :param checkpoint: the checkpoint's path as the report names it.
+    :param actor: the scored actor (its ``game`` and ``obs_mode`` are recorded).
+    """
+    return {"checkpoint": checkpoint, "game": actor.game, "obs_mode": actor.obs_mode, "seed": seed,
+            "scores": [asdict(s) for s in scores]}
 
 
 class SB3Actor:
