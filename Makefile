@@ -8,7 +8,7 @@ CONSTRAINTS ?= constraints/cpu.txt
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: install demo test test-slow train bench clean
+.PHONY: install demo test test-slow train promote bench clean
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,8 +27,14 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
+# make train writes a run folder (RUN=..., default runs/train-<UTC stamp>); nothing ships
+# until `make promote RUN=<that folder>`, which prints the evaluation diff first.
 train: $(STAMP)
-	PY=$(PY) bash scripts/train_curriculum.sh
+	PY=$(PY) $(if $(RUN),RUN=$(RUN)) bash scripts/train_curriculum.sh
+
+promote: $(STAMP)
+	@test -n "$(RUN)" || { echo "make promote: say which run to ship: make promote RUN=runs/train-..." >&2; exit 2; }
+	$(PY) -m cadqn_sb3.export.promote $(RUN)
 
 bench: $(STAMP)
 	$(PY) benchmarks/env_step.py

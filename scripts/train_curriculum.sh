@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Trains every shipped CA-DQN policy with plain rl-zoo commands, then packages them into
-# cadqn_sb3/pretrained/ (checkpoint, config, training curve, evaluation report, export).
+# Trains every shipped CA-DQN policy with plain rl-zoo commands, then packages them into a
+# run folder (checkpoint, config, training curve, evaluation report, export, model card);
+# `make promote RUN=<run folder>` shows the evaluation diff and copies them into
+# cadqn_sb3/pretrained/. Nothing under cadqn_sb3/ or docs/ is written here.
 #
 # The conflict policies follow the paper's curriculum: 2 robots, then 3 continuing from
 # the best 2-robot model (-i), then a mixed stage that draws 2, 3 or 4 robots per episode
@@ -12,28 +14,34 @@
 # conflict_paper_dqn ships the paper mode's DQN stages alone, for comparison.
 #
 # The policies are independent chains (conflict_free; paper 2 -> 3 -> mixed -> fine-tune;
-# extended likewise), run at the same time, each packaged as soon as it is trained;
-# each chain's output goes to $LOGS/<chain>.log (its tail is shown if it fails). The
-# training curves are copied to docs/figures/ too ($FIGURES).
+# extended likewise), each packaged as soon as it is trained; each chain's output goes to
+# $LOGS/<chain>.log (its tail is shown if it fails). JOBS chains run at a time (default:
+# all at once), in the order of ONLY. Every process gets one thread and a fixed hash seed,
+# and each chain draws only from its own seeded generators, so the files a chain writes
+# do not depend on the order or concurrency of the chains (docs/decisions.md,
+# "Reproducible training").
 #
-#   LOGS=logs/curriculum SEED=0 bash scripts/train_curriculum.sh
-#   ONLY="conflict_extended" SEED=1 LOGS=logs/seed1 OUT=logs/seed1/pretrained FIGURES=logs/seed1/figures bash scripts/train_curriculum.sh
+#   RUN=runs/train-seed0 SEED=0 bash scripts/train_curriculum.sh
+#   ONLY="conflict_extended conflict_free" JOBS=1 SEED=1 RUN=runs/seed1 bash scripts/train_curriculum.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # One torch thread (also --num-threads 1 below, as the README's commands have it): the
 # networks are tiny, and on a busy 2-core machine torch's intra-op threads make one
 # gradient step 10-100x slower (measured). --log-interval 200: SB3's table every 200
 # episodes, not every 4.
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}
+# PYTHONHASHSEED: the same set and dict orders in every process of every run.
+export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 PYTHONHASHSEED=0
 PY=${PY:-.venv/bin/python}
-LOGS=${LOGS:-logs/curriculum}
 SEED=${SEED:-0}
+RUN=${RUN:-runs/train-$(date -u +%Y%m%d-%H%M%S)}
+LOGS=${LOGS:-$RUN/logs}
 CONFLICT=CADQN-Conflict-v0
 FREE=CADQN-ConflictFree-v0
 ONLY=${ONLY:-conflict_free conflict_paper conflict_paper_dqn conflict_extended}
 wants() { [[ " $ONLY " == *" $1 "* ]]; }
-OUT=${OUT:-cadqn_sb3/pretrained}
-FIGURES=${FIGURES:-docs/figures}
+OUT=${OUT:-$RUN/pretrained}
+FIGURES=${FIGURES:-$RUN/figures}
+JOBS=${JOBS:-3}
 
 zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $HP: extra --hyperparams
   local name=$1; shift
@@ -47,7 +55,7 @@ zoo() {  # zoo STAGE_NAME [rl-zoo args...]: one rl-zoo run in a fresh folder; $H
 best() { echo "$LOGS/$1/dqn/$2_1/best_model.zip"; }
 
 package() {  # package POLICY...: cadqn_sb3/pretrained/POLICY from its runs
-  "$PY" -m cadqn_sb3.training.pretrained --logs "$LOGS" --out "$OUT" --seed "$SEED" \
+  "$PY" -m cadqn_sb3.export.pretrained --logs "$LOGS" --out "$OUT" --seed "$SEED" \
     --figures "$FIGURES" --only "$@"
 }
 
@@ -80,13 +88,24 @@ for policy in $ONLY; do
     *) echo "ONLY: unknown policy $policy (valid: conflict_free conflict_paper conflict_paper_dqn conflict_extended)" >&2; exit 2 ;;
   esac
 done
+if ! [[ $JOBS =~ ^[1-9][0-9]*$ ]]; then echo "JOBS: expected an integer >= 1, got '$JOBS'" >&2; exit 2; fi
+chain_of() { case $1 in conflict_free) echo free ;; conflict_paper | conflict_paper_dqn) echo paper ;; *) echo extended ;; esac; }
+run_chain() { if [ "$1" = free ]; then free_chain; else conflict_chain "$1"; fi; }
+chains=()
+for policy in $ONLY; do
+  chain=$(chain_of "$policy")
+  [[ " ${chains[*]} " == *" $chain "* ]] || chains+=("$chain")
+done
 mkdir -p "$LOGS"
+echo "training ${chains[*]} (seed $SEED, $JOBS at a time) into $RUN"
 declare -A jobs=()
-if wants conflict_free; then free_chain >"$LOGS/free.log" 2>&1 & jobs[free]=$!; fi
-if wants conflict_paper || wants conflict_paper_dqn; then conflict_chain paper >"$LOGS/paper.log" 2>&1 & jobs[paper]=$!; fi
-if wants conflict_extended; then conflict_chain extended >"$LOGS/extended.log" 2>&1 & jobs[extended]=$!; fi
+for chain in "${chains[@]}"; do
+  while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || true; done
+  run_chain "$chain" >"$LOGS/$chain.log" 2>&1 &
+  jobs[$chain]=$!
+done
 failed=0
-for chain in "${!jobs[@]}"; do
+for chain in "${chains[@]}"; do
   if wait "${jobs[$chain]}"; then
     sed -n '/^conflict.*:$/,$p' "$LOGS/$chain.log"  # the packaged policies' evaluation tables
   else
@@ -95,4 +114,5 @@ for chain in "${!jobs[@]}"; do
     failed=1
   fi
 done
+[ $failed = 1 ] || echo "packaged into $OUT; to ship them: make promote RUN=$RUN"
 exit $failed

@@ -113,14 +113,32 @@ def test_plot_train_draws_reward_and_success_curves(free_run, y_axis):
         assert 0.0 <= float(low) <= float(high) <= 1.0
 
 
-def test_subproc_envs_with_self_play_are_refused_up_front_in_one_line(tmp_path):
+def test_plot_train_through_the_plugins_wrapper_writes_the_figure(free_run):
+    out = ok([sys.executable, "-m", "cadqn_sb3.training.zoo", "plot_train", "-o", "curves/success.png",
+              "-a", "dqn", "-e", FREE, "-f", "logs", "-w", "5", "-y", "success"], free_run)
+    figure = free_run / "curves" / "success.png"
+    assert out.stdout.strip().endswith(f"wrote curves/success.png") and figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_record_video_through_the_plugins_wrapper_films_the_shipped_policy(tmp_path):
+    import cadqn_sb3
+
+    ok([sys.executable, "-m", "cadqn_sb3.training.zoo", "record_video", "--algo", "dqn", "--env", FREE,
+        "-f", str(cadqn_sb3.pretrained_zoo_folder()), "--exp-id", "1", "-n", "40", "-o", "videos"], tmp_path, timeout=300)
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    assert video.stat().st_size > 1000
+
+
+def test_subproc_envs_with_self_play_are_refused_before_any_worker_starts(tmp_path):
     out = run([*TRAIN, "--env", CONFLICT, "-n", "300", "--vec-env", "subproc", "--hyperparams", "n_envs:2",
                "--eval-freq", "-1", "-f", "logs"], tmp_path)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert lines == [lines[0]] and "SelfPlayCallback" in lines[0] and "--vec-env dummy" in lines[0], out.stderr
     assert "Traceback" not in out.stderr
-    assert not list((tmp_path / "logs" / "dqn").glob("*/*.zip"))  # nothing trained
+    # refused while rl-zoo reads the YAML's callbacks: before its log folder and its envs
+    assert not (tmp_path / "logs").exists()
 
 
 def test_subproc_envs_train_the_conflict_free_policy(tmp_path):

@@ -1,5 +1,6 @@
 """Self-play: every teammate in the conflict env acts with the Q-network being trained."""
 
+import argparse
 import sys
 
 import numpy as np
@@ -72,6 +73,10 @@ class SelfPlayCallback(BaseCallback):
     def __init__(self, explore: bool = True, verbose: int = 1):
         super().__init__(verbose)
         self.explore = explore
+        # rl-zoo builds the YAML's callbacks before its envs: refuse subprocess envs here,
+        # before a worker process starts (each one imports torch: half a minute for 8)
+        if zoo_vec_env(sys.argv) == "subproc":
+            _refuse("SubprocVecEnv (--vec-env subproc)")
 
     def _on_training_start(self) -> None:
         seed = None if self.model.seed is None else self.model.seed + 7919
@@ -98,13 +103,7 @@ class SelfPlayCallback(BaseCallback):
             wrappers.append(base)
             base = base.venv
         if not isinstance(base, DummyVecEnv):
-            # a usage error of the command (rl-zoo's --vec-env), not a bug: one line, exit 2
-            print(
-                f"SelfPlayCallback: the teammates act with the live Q-network being trained, which cannot be shared "
-                f"with the worker processes of {type(base).__name__}; use in-process envs (--vec-env dummy, the default)",
-                file=sys.stderr,
-            )
-            raise SystemExit(2)
+            _refuse(type(base).__name__)
         env.env_method("set_teammate_policy", teammates)
         for wrapper in wrappers:
             if isinstance(wrapper, SelfPlayVecEnv):  # plays every env's teammates in one batch
@@ -113,6 +112,23 @@ class SelfPlayCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+def zoo_vec_env(argv: list[str]) -> str | None:
+    """The ``--vec-env`` an rl-zoo command line ``argv`` asks for (None if not given)."""
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument("--vec-env")
+    return parser.parse_known_args(argv[1:])[0].vec_env
+
+
+def _refuse(envs: str) -> None:
+    """A usage error of the command (rl-zoo's ``--vec-env``), not a bug: one line, exit 2."""
+    print(
+        f"SelfPlayCallback: the teammates act with the live Q-network being trained, which cannot be shared "
+        f"with the worker processes of {envs}; use in-process envs (--vec-env dummy, the default)",
+        file=sys.stderr,
+    )
+    raise SystemExit(2)
 
 
 def _eval_envs(callback: BaseCallback | None) -> list[VecEnv]:

@@ -1,19 +1,27 @@
-"""rl-zoo's own ``train`` and ``enjoy`` with MaskablePPO (sb3-contrib) available as
-``--algo ppo_mask``, which rl-zoo's algorithm table lacks (rl_zoo3 2.9).
+"""rl-zoo's own scripts with the plugin loaded: ``train`` and ``enjoy`` with MaskablePPO
+(sb3-contrib) available as ``--algo ppo_mask``, which rl-zoo's algorithm table lacks
+(rl_zoo3 2.9); ``record_video``, which has no ``--gym-packages``; and
+``plots.plot_train``, which only shows its figure, with ``-o FILE`` to save it (headless).
 
     python -m cadqn_sb3.training.zoo train --algo ppo_mask --env CADQN-Mission-v0 \\
         --gym-packages cadqn_sb3 -conf zoo_configs/ppo_mask.yml -n 20000
     python -m cadqn_sb3.training.zoo enjoy --algo ppo_mask --env CADQN-Mission-v0 \\
         --gym-packages cadqn_sb3 -f logs --no-render
+    python -m cadqn_sb3.training.zoo record_video --algo dqn --env CADQN-ConflictFree-v0 \\
+        -f "$(python -c 'import cadqn_sb3; print(cadqn_sb3.pretrained_zoo_folder())')" --exp-id 1 -n 200 -o videos
+    python -m cadqn_sb3.training.zoo plot_train -o curve.png -a dqn -e CADQN-ConflictFree-v0 -f logs -y success
 
-Everything else is rl-zoo's command line unchanged (its scripts are called, not copied).
+Everything else is rl-zoo's command line unchanged (its scripts are called, not copied);
+importing this module registers the plugin's envs (``import cadqn_sb3``).
 """
 
+import argparse
+import runpy
 import sys
 
 #: The name rl-zoo's ``--algo`` gets for MaskablePPO.
 MASKABLE_PPO = "ppo_mask"
-COMMANDS = ("train", "enjoy")
+COMMANDS = ("train", "enjoy", "record_video", "plot_train")
 
 
 def register_maskable_ppo() -> None:
@@ -24,21 +32,39 @@ def register_maskable_ppo() -> None:
     ALGOS.setdefault(MASKABLE_PPO, MaskablePPO)
 
 
+def plot_train(argv: list[str]) -> None:
+    """``rl_zoo3.plots.plot_train`` on the Agg backend, its figure saved to ``-o FILE``
+    (any format matplotlib writes, by the file's suffix)."""
+    parser = argparse.ArgumentParser(prog="python -m cadqn_sb3.training.zoo plot_train", add_help=False)
+    parser.add_argument("-o", "--output", required=True, help="the image file to write (e.g. curve.png)")
+    args, rest = parser.parse_known_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rl_zoo3.plots.plot_train import plot_train as zoo_plot_train
+
+    from cadqn_sb3.files import atomic_path
+
+    sys.argv = ["rl_zoo3.plots.plot_train", *rest]
+    zoo_plot_train()
+    with atomic_path(args.output) as tmp:
+        plt.gcf().savefig(tmp)
+    print(f"wrote {args.output}")
+
+
 def main(argv: list[str] | None = None) -> None:
-    """``zoo {train|enjoy} [rl-zoo options]``."""
+    """``zoo {train|enjoy|record_video|plot_train} [rl-zoo options]``."""
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0] not in COMMANDS:
         sys.exit(f"usage: python -m cadqn_sb3.training.zoo {{{'|'.join(COMMANDS)}}} [rl-zoo options] (got {argv[:1]})")
+    command, rest = argv[0], argv[1:]
+    if command == "plot_train":
+        plot_train(rest)
+        return
     register_maskable_ppo()
-    sys.argv = [f"rl_zoo3.{argv[0]}", *argv[1:]]
-    if argv[0] == "train":
-        from rl_zoo3.train import train
-
-        train()
-    else:
-        from rl_zoo3.enjoy import enjoy
-
-        enjoy()
+    sys.argv = [f"rl_zoo3.{command}", *rest]
+    runpy.run_module(f"rl_zoo3.{command}", run_name="__main__", alter_sys=True)
 
 
 if __name__ == "__main__":
