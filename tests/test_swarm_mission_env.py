@@ -326,3 +326,55 @@ def test_maskable_ppo_trains_through_rl_zoo(tmp_path):
 def test_the_zoo_entry_point_names_its_commands():
     run = subprocess.run([sys.executable, "-m", "cadqn_sb3.training.zoo", "fly"], capture_output=True, text=True, timeout=60)
     assert run.returncode != 0 and "train|enjoy" in run.stderr
+
+
+def supersuit_vec_env(env):
+    """``env`` as SB3 trains it through SuperSuit, failed robots given zeros (black_death_v3)."""
+    import supersuit as ss
+
+    vec = ss.pettingzoo_env_to_vec_env_v1(ss.black_death_v3(env))
+    return ss.concat_vec_envs_v1(vec, 1, num_cpus=0, base_class="stable_baselines3")
+
+
+class EndRecordingMission(SwarmMission):
+    """A SwarmMission that records how each of its missions ended (time, completion)."""
+
+    def __init__(self, **options):
+        super().__init__(**options)
+        self.ends: list[tuple[float, float | None]] = []
+
+    def step(self, actions):
+        out = super().step(actions)
+        if actions and self.mission.done:
+            self.ends.append((self.mission.time, self.mission.completion))
+        return out
+
+
+@pytest.mark.parametrize("end", ["time limit", "every target neutralised"])
+def test_supersuit_with_a_failing_robot_runs_missions_to_their_end_and_resets(end, policies):
+    options = {"time_limit": 8.0} if end == "time limit" else {"n_targets": 1, "time_limit": 120.0}
+    vec = supersuit_vec_env(EndRecordingMission(n_robots=3, area=(30.0, 30.0), fail=((1, 2.0),), **options))
+    env = vec.venv.vec_envs[0].par_env.unwrapped  # SuperSuit steps a copy of it
+    moves = CadqnMoves(policies, env.config.grid_size)
+    obs, steps = vec.reset(), 0
+    while len(env.ends) < 2:
+        obs, rewards, dones, infos = vec.step(moves(obs))
+        steps += 1
+        assert steps < 2000, "the episode never ended"
+        if dones.all():
+            assert all("terminal_observation" in info for info in infos)
+            time, completion = env.ends[-1]
+            assert (completion is None and time == pytest.approx(8.0)) if end == "time limit" else completion is not None
+        elif env.mission.time > 2.0:
+            assert not obs[1].any() and rewards[1] == 0.0  # the failed robot's zeros
+    assert dones.all() or vec.step(moves(obs))[2].all()  # the episode ended there (SuperSuit 3.11: one step later)
+
+
+def test_a_mission_without_agents_steps_on_nothing_and_refuses_actions():
+    env = SwarmMission(n_robots=3, time_limit=2.0)
+    env.reset(seed=0)
+    while env.agents:
+        env.step({a: 4 for a in env.agents})
+    assert env.step({}) == ({}, {}, {}, {}, {})
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step({"robot_0": 4})

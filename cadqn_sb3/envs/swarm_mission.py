@@ -109,7 +109,12 @@ class SwarmMission(ParallelEnv):
     ## Episode End
 
     Every agent terminates when every target is neutralised; every agent is truncated at
-    ``time_limit``; a failed robot's agent terminates on the period it fails in.
+    ``time_limit``; a failed robot's agent terminates on the period it fails in. Once no
+    agent is left, ``step({})`` returns empty dicts (anything else asks for ``reset()``),
+    so SuperSuit's ``black_death_v3`` (zero observations for failed robots, needed for
+    ``pettingzoo_env_to_vec_env_v1`` when robots fail) ends the episode one step later
+    where its own end test misses the end (SuperSuit 3.11 ends an episode only when every
+    agent is both terminated and truncated).
 
     ## Arguments
 
@@ -176,6 +181,8 @@ class SwarmMission(ParallelEnv):
         if not self._reset_done:
             raise RuntimeError("call reset() before step()")
         if not self.agents:
+            if not actions:  # no agent, no action: nothing happens (PettingZoo's aec_to_parallel does the same)
+                return {}, {}, {}, {}, {}
             raise RuntimeError("the mission is over (every target neutralised, the time limit reached, or no robot left): call reset()")
         missing = [a for a in self.agents if a not in actions]
         if missing:
