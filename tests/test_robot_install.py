@@ -77,25 +77,38 @@ def bare_cadqn(tmp_path_factory) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def robot_python(tmp_path_factory) -> Path:
-    """A venv with numpy and scipy only (the test's own copies, linked in) and the
-    cadqn-sb3 wheel built from this tree, installed with ``--no-deps``."""
-    work = tmp_path_factory.mktemp("robot")
+def wheel(tmp_path_factory) -> Path:
+    """The cadqn-sb3 wheel built from a copy of this tree, as the README builds it
+    (``pip wheel --no-deps -w dist .``; here without build isolation: no network)."""
+    work = tmp_path_factory.mktemp("wheel")
     shutil.copytree(ROOT, work / "src", symlinks=True, ignore=shutil.ignore_patterns(*NOT_SHIPPED))
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
                             "-w", str(work / "dist"), str(work / "src")], capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr[-3000:]
-    (wheel,) = (work / "dist").glob("cadqn_sb3-*.whl")
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(work / "venv")], check=True, timeout=120)
-    python = work / "venv" / "bin" / "python"
-    scientific = link_numpy_and_scipy(work / "numpy_scipy")
-    robot_site = Path(subprocess.check_output(
+    (built,) = (work / "dist").glob("cadqn_sb3-*.whl")
+    return built
+
+
+def venv_with(wheel: Path, folder: Path, packages: Path) -> Path:
+    """A venv in ``folder`` that sees the packages in the folder ``packages`` (a .pth
+    line) and has ``wheel`` installed with ``--no-deps``; its python."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True, timeout=120)
+    python = folder / "bin" / "python"
+    site = Path(subprocess.check_output(
         [str(python), "-I", "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True).strip())
-    (robot_site / "numpy_scipy.pth").write_text(f"{scientific}\n")
+    (site / "packages.pth").write_text(f"{packages}\n")
     install = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
                               "--no-index", "-q", str(wheel)], capture_output=True, text=True, timeout=300)
     assert install.returncode == 0, install.stderr[-3000:]
     return python
+
+
+@pytest.fixture(scope="module")
+def robot_python(wheel, tmp_path_factory) -> Path:
+    """A venv with numpy and scipy only (the test's own copies, linked in) and the
+    wheel installed with ``--no-deps``."""
+    work = tmp_path_factory.mktemp("robot")
+    return venv_with(wheel, work / "venv", link_numpy_and_scipy(work / "numpy_scipy"))
 
 
 def on_robot(python: Path, code: str) -> str:
@@ -187,3 +200,19 @@ def test_zoo_config_finds_the_shipped_yaml_and_names_them_when_asked_for_another
     assert cadqn_sb3.zoo_config().read_text() == (ROOT / "zoo_configs" / "dqn.yml").read_text()
     with pytest.raises(FileNotFoundError, match=r"no zoo config 'ppo.yml'; shipped: \['dqn.yml', 'ppo_mask.yml'\]"):
         cadqn_sb3.zoo_config("ppo.yml")
+
+
+@pytest.mark.slow
+def test_the_wheel_with_the_full_dependencies_evaluates_a_shipped_checkpoint(wheel, tmp_path):
+    """The wheel in a venv that sees this install's dependencies (not this tree): the
+    torch side of the package (SB3 checkpoint, evaluator) works from the wheel alone."""
+    import sysconfig
+
+    python = venv_with(wheel, tmp_path / "venv", Path(sysconfig.get_paths()["purelib"]))
+    code = ("import cadqn_sb3, sys; from cadqn_sb3.cli import main; print(cadqn_sb3.__file__); "
+            "sys.exit(main(['evaluate', str(cadqn_sb3.pretrained_zoo_folder() / 'dqn' / 'CADQN-ConflictFree-v0_1' / "
+            "'CADQN-ConflictFree-v0.zip'), '--episodes', '50']))")
+    done = subprocess.run([str(python), "-I", "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert str(tmp_path / "venv") in done.stdout.splitlines()[0]  # the wheel's copy, not this tree
+    assert "reached" in done.stdout
