@@ -1,6 +1,7 @@
-"""The shipped policies' model cards: built by huggingface_hub's ModelCardData, current
-with the files beside them, licensed, with today's upload commands and each stage's
-true step count; and ``make promote``, which shows the evaluation diff before copying."""
+"""The shipped policies' model cards (built by huggingface_hub's ModelCardData; that
+they are current is tests/test_pretrained_zoo.py's): licensed, with today's upload
+commands and each stage's true step count; and ``make promote``, which shows the
+evaluation diff before copying."""
 
 import json
 import shutil
@@ -18,11 +19,6 @@ from cadqn_sb3.export.promote import POLICY_FILES, evaluation_diff, promote
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-@pytest.mark.parametrize("name", sorted(SHIPPED))
-def test_the_shipped_card_is_the_one_its_files_make(name):
-    assert (PRETRAINED_DIR / name / "README.md").read_text() == model_card(name, PRETRAINED_DIR)
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))

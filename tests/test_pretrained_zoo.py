@@ -14,7 +14,7 @@ import yaml
 
 import cadqn_sb3
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
-from cadqn_sb3.training import pretrained
+from cadqn_sb3.export import pretrained
 
 ROOT = Path(__file__).resolve().parents[1]
 ZOO = cadqn_sb3.pretrained_zoo_folder()
@@ -139,7 +139,7 @@ def test_refresh_refuses_a_policy_folder_without_its_files(tmp_path):
 
 def test_the_wheel_carries_the_layout_and_the_cards(tmp_path):
     shutil.copytree(ROOT, tmp_path / "src", symlinks=True, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis"))
+        ".git", ".venv", "logs", "runs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis"))
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
                             "-w", str(tmp_path / "dist"), str(tmp_path / "src")], capture_output=True, text=True, check=False,
                            timeout=300)

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 STATE = [1, -1, 1, -1, 1, 0, 0, 0, 0, 0, 0, 0]
 MASK = [False, False, True, True, True]
 HEAVY = ("torch", "stable_baselines3", "gymnasium", "pettingzoo", "rl_zoo3", "matplotlib", "tqdm")
-NOT_SHIPPED = (".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
+NOT_SHIPPED = (".git", ".venv", "logs", "runs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
                ".hypothesis")
 
 ON_THE_ROBOT = """

@@ -4,7 +4,7 @@ Each shipped policy lives in ``cadqn_sb3/pretrained/<name>/`` (``policy.json`` +
 ``policy.npz``, beside the checkpoint and the reports it was made from). The registry
 says what each is (game, observation mode), the short name a user gives on the command
 line (``--conflict-policy paper|extended``, ``--free-policy default``) and the
-curriculum stages it was trained in (``cadqn_sb3.training.pretrained`` packages them).
+curriculum stages it was trained in (``cadqn_sb3.export.pretrained`` packages them).
 """
 
 from dataclasses import dataclass
@@ -15,7 +15,7 @@ from cadqn_sb3.portable.runner import Policy, load
 
 PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
 #: rl-zoo's folder layout of the shipped policies (``rl_zoo3.enjoy -f``): symlinks into
-#: :data:`PRETRAINED_DIR` (``cadqn_sb3.training.pretrained`` writes them).
+#: :data:`PRETRAINED_DIR` (``cadqn_sb3.export.pretrained`` writes them).
 ZOO_DIR = PRETRAINED_DIR / "rl_zoo"
 
 
