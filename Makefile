@@ -11,7 +11,7 @@ PYTEST_ARGS ?=
 # mission benchmarks join when theirs are; then this is `.`.
 LINT_PATHS ?= tests scripts examples $(filter-out benchmarks/mission_%.py,$(wildcard benchmarks/*.py))
 
-.PHONY: install demo test test-slow lint train bench docs clean
+.PHONY: install demo test test-slow lint train promote bench docs clean
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -36,8 +36,14 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINT_PATHS)
 	$(VENV)/bin/ruff format --check $(LINT_PATHS)
 
+# make train writes a run folder (RUN=..., default runs/train-<UTC stamp>); nothing ships
+# until `make promote RUN=<that folder>`, which prints the evaluation diff first.
 train: $(STAMP)
-	PY=$(PY) bash scripts/train_curriculum.sh
+	PY=$(PY) $(if $(RUN),RUN=$(RUN)) bash scripts/train_curriculum.sh
+
+promote: $(STAMP)
+	@test -n "$(RUN)" || { echo "make promote: say which run to ship: make promote RUN=runs/train-..." >&2; exit 2; }
+	$(PY) -m cadqn_sb3.export.promote $(RUN)
 
 bench: $(STAMP)
 	$(PY) benchmarks/env_step.py

@@ -148,7 +148,7 @@ def tiny_study_argv(runs: int, robots: tuple[int, ...]) -> list[str]:
 
 ROOT = Path(__file__).resolve().parents[1]
 #: What a copy of the source tree for a wheel build leaves out.
-NOT_SHIPPED = (".git", ".venv", "logs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis")
+NOT_SHIPPED = (".git", ".venv", "logs", "runs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis")
 
 
 def build_wheel(work: Path) -> Path:

@@ -439,11 +439,11 @@ def test_a_valid_instance_still_resets_and_a_new_episode_steps_again():
 
 
 def refresh(out: Path) -> tuple[int, str]:
-    """``python -m cadqn_sb3.training.pretrained --refresh`` on ``out``'s conflict_free policy."""
+    """``python -m cadqn_sb3.export.pretrained --refresh`` on ``out``'s conflict_free policy."""
     import io
     from contextlib import redirect_stderr
 
-    from cadqn_sb3.training import pretrained
+    from cadqn_sb3.export import pretrained
 
     err = io.StringIO()
     with redirect_stderr(err):

@@ -45,10 +45,9 @@ ALLOWED: dict[str, set[str]] = {
 }
 #: Module imports against :data:`ALLOWED` that are known and on their way out.
 EXCEPTIONS_FOR_NOW: set[tuple[str, str]] = {
-    # the packaging step scores through the command line and lives in training/;
-    # it moves out of training/ and calls the evaluator directly
-    ("cadqn_sb3.training.pretrained", "cadqn_sb3.cli"),
-    ("cadqn_sb3.training.pretrained", "cadqn_sb3.export"),
+    # the deprecated alias ``python -m cadqn_sb3.training.pretrained`` runs the packaging
+    # step, which moved to export/; the alias goes in the next release
+    ("cadqn_sb3.training.pretrained", "cadqn_sb3.export.pretrained"),
 }
 #: Module imports inside one package that close a cycle, known and on their way out.
 MODULE_CYCLES_FOR_NOW: set[tuple[str, str]] = {

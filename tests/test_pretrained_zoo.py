@@ -14,7 +14,7 @@ import yaml
 
 import cadqn_sb3
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
-from cadqn_sb3.training import pretrained
+from cadqn_sb3.export import pretrained
 from factories import build_wheel
 
 ROOT = Path(__file__).resolve().parents[1]
