@@ -30,17 +30,21 @@ ROOT = "(root)"
 ALLOWED: dict[str, set[str]] = {
     "core": set(),
     "files": set(),
-    "portable": {"core"},
-    "runtime": {"core", "portable", "files"},
+    "safe_files": set(),
+    "portable": {"core", "safe_files"},
+    "runtime": {"core", "portable", "files", "safe_files"},
     "baselines": {"core", "runtime"},
     "planners": {"runtime", "baselines", "portable"},
     "envs": {"core", "runtime"},
     ROOT: {"envs"},
     "policies": {"core", "envs"},
-    "training": {ROOT, "core", "envs", "policies", "portable", "files"},
-    "export": {ROOT, "core", "envs", "policies", "training", "portable", "files"},
-    "studies": {"core", "runtime", "planners", "portable", "training", "files"},
-    "cli": {ROOT, "core", "envs", "policies", "training", "export", "portable", "runtime", "planners", "studies", "files"},
+    "training": {ROOT, "core", "envs", "policies", "portable", "files", "safe_files"},
+    "export": {ROOT, "core", "envs", "policies", "training", "portable", "files", "safe_files"},
+    "studies": {"core", "runtime", "planners", "portable", "training", "files", "safe_files"},
+    "cli": {
+        ROOT, "core", "envs", "policies", "training", "export", "portable", "runtime", "planners", "studies", "files",
+        "safe_files",
+    },
     "__main__": {"cli"},
 }
 #: Module imports against :data:`ALLOWED` that are known and on their way out.
@@ -55,7 +59,7 @@ MODULE_CYCLES_FOR_NOW: set[tuple[str, str]] = {
     ("cadqn_sb3.runtime.limits", "cadqn_sb3.runtime.config"),
 }
 #: Packages that run on a robot computer (numpy and scipy) and the libraries they never import.
-NUMPY_ONLY = {"core", "files", "portable", "runtime", "baselines", "planners"}
+NUMPY_ONLY = {"core", "files", "safe_files", "portable", "runtime", "baselines", "planners"}
 LEARNING = {"torch", "stable_baselines3", "sb3_contrib", "rl_zoo3", "gymnasium", "pettingzoo", "tensorboard"}
 
 _MODULE_PATH = re.compile(r"^(cadqn_sb3(?:\.\w+)+)(?::\w+)?$")

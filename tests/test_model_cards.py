@@ -17,6 +17,7 @@ from huggingface_hub import ModelCard
 from cadqn_sb3.export.model_card import load_zoo_yaml, model_card
 from cadqn_sb3.export.promote import POLICY_FILES, evaluation_diff, promote
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
+from cadqn_sb3.safe_files import UnsafeFileError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -51,16 +52,17 @@ def test_rl_zoos_yaml_is_read_safely(tmp_path):
     path = tmp_path / "config.yml"
     path.write_text("!!python/object/apply:collections.OrderedDict\n- - [a, 1]\n  - [b, [2, 3]]\n")
     assert load_zoo_yaml(path) == {"a": 1, "b": [2, 3]}
-    path.write_text("!!python/object/apply:os.system ['true']\n")
-    with pytest.raises(yaml.constructor.ConstructorError):
+    path.write_text("!!python/object/apply:os.system ['touch ran']\n")
+    with pytest.raises(UnsafeFileError, match="expected a mapping"):
         load_zoo_yaml(path)
+    assert not (tmp_path / "ran").exists()
 
 
 def test_the_old_packaging_command_still_refreshes_the_cards_with_a_warning(tmp_path):
     out = tmp_path / "pretrained"
     shutil.copytree(PRETRAINED_DIR, out, symlinks=True)
     (out / "conflict_free" / "README.md").write_text("stale\n")
-    done = subprocess.run([sys.executable, "-m", "cadqn_sb3.export.pretrained", "--refresh", "--out", str(out),
+    done = subprocess.run([sys.executable, "-m", "cadqn_sb3.training.pretrained", "--refresh", "--out", str(out),
                            "--only", "conflict_free"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "deprecated: use python -m cadqn_sb3.export.pretrained" in done.stderr

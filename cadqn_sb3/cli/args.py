@@ -3,16 +3,13 @@
 import argparse
 from pathlib import Path
 
+from cadqn_sb3.core.arguments import TRUST_HELP, OneLineParser, add_trust_checkpoint
+
+__all__ = ["TRUST_HELP", "CliError", "OneLineParser", "add_trust_checkpoint", "int_in", "policy_files", "positive_int", "seed"]
+
 
 class CliError(Exception):
     """A bad command-line value; the message names the option and what is valid."""
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one line on stderr and exit code 2."""
-
-    def error(self, message: str):  # noqa: D102 - argparse hook
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def int_in(low: int, high: int | None = None):
@@ -36,19 +33,6 @@ def int_in(low: int, high: int | None = None):
 positive_int = int_in(1)
 #: argparse type: a seed, an integer >= 0 (numpy's generators take no negative seed).
 seed = int_in(0)
-
-
-TRUST_HELP = (
-    "load an SB3 .zip with SB3's full loader, which unpickles its contents and so can run code "
-    "from the file: only for checkpoints you made or trust (default: off; the checkpoint is read "
-    "without unpickling: JSON settings, the package's own policy classes, weights with "
-    "torch.load(weights_only=True))"
-)
-
-
-def add_trust_checkpoint(parser: argparse.ArgumentParser) -> None:
-    """The ``--trust-checkpoint`` flag of the commands that read SB3 checkpoints."""
-    parser.add_argument("--trust-checkpoint", action="store_true", help=TRUST_HELP)
 
 
 def policy_files(option: str, value: str | Path | None) -> list[tuple[str, Path]]:

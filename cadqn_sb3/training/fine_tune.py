@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cadqn_sb3.cli.args import OneLineParser, add_trust_checkpoint
+from cadqn_sb3.core.arguments import OneLineParser, add_trust_checkpoint
 from cadqn_sb3.core import CONFLICT_STATE_SIZE
 from cadqn_sb3.core.observation import network_input_size
 from cadqn_sb3.envs.conflict_board import NODE_MASK
