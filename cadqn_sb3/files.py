@@ -1,8 +1,9 @@
 """Atomic writes and output-path checks: the one home of both, used by every writer.
 
-Every file the package writes goes to a temporary name beside its destination and is
-renamed over it only when complete, so a reader never sees half a file and a failure
-(an exception, Ctrl-C) leaves no temporary behind. Written files get the usual
+Every file the package writes goes to a temporary name beside its destination, is flushed
+to disk (``fsync``) and renamed over it only when complete, and the folder is flushed after
+the rename, so a reader never sees half a file, a failure (an exception, Ctrl-C) leaves no
+temporary behind, and a power cut leaves the old file or the new one, never an empty one. Written files get the usual
 permissions (``0666`` less the umask, e.g. ``0644``), not ``mkstemp``'s ``0600``.
 
 The commands check every output path with :func:`check_output` (or
@@ -111,13 +112,33 @@ def _atomic_paths(paths: list[Path]) -> Iterator[list[Path]]:
             temps.append(Path(name))
         yield list(temps)
         mode = _file_mode()
-        for tmp, path in zip(temps, paths):
+        for tmp in temps:
             os.chmod(tmp, mode)
+            _fsync(tmp)
+        for tmp, path in zip(temps, paths):
             os.replace(tmp, path)
+        for folder in dict.fromkeys(path.parent for path in paths):
+            _fsync_folder(folder)
     finally:
         for tmp in temps:
             if os.path.lexists(tmp):
                 os.unlink(tmp)
+
+
+def _fsync(path: Path) -> None:
+    """Flush the file ``path``'s data to disk (whoever wrote it)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Flush ``folder``'s entries (a rename into it) to disk; POSIX only (Windows cannot
+    open a folder to flush it)."""
+    if os.name == "posix":
+        _fsync(folder)
 
 
 def write_files(files: dict[Path, bytes]) -> None:

@@ -88,3 +88,26 @@ def test_check_output_folder_refuses_a_file_and_an_unwritable_parent(tmp_path):
     with pytest.raises(ValueError, match="not writable"):
         files.check_output_folder(f"{unwritable_folder(tmp_path)}/sub", "--out")
     assert files.check_output_folder(tmp_path / "new", "--out") == tmp_path / "new"
+
+
+def test_a_written_file_and_its_folder_are_flushed_to_disk_around_the_rename(tmp_path, monkeypatch):
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd):
+        events.append(("fsync", os.path.realpath(f"/proc/self/fd/{fd}")))
+        real_fsync(fd)
+
+    def replace(src, dst):
+        events.append(("replace", os.fspath(dst)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    target = tmp_path / "sub" / "a.json"
+    files.write_text(target, "data")
+    kinds = [kind for kind, _ in events]
+    assert kinds == ["fsync", "replace", "fsync"], events
+    assert events[0][1].startswith(str(target.parent / ".a.")) and events[0][1].endswith(".part.json")  # the temporary
+    assert events[2][1] == str(target.parent)  # then the folder that holds the new name
+    assert target.read_text() == "data"

@@ -8,7 +8,7 @@ import subprocess
 import time
 
 import pytest
-from test_studies_doubles import cadqn_study, study_command
+from test_studies_doubles import cadqn_study, stored_rows, study_command
 
 SMALL = ["--robots", "3", "4", "--targets", "3", "--area", "40", "40", "--time-limit", "20", "--no-progress"]
 
@@ -51,7 +51,8 @@ def test_a_study_at_two_runs_writes_table_summary_and_figure(tmp_path):
     assert len(rows) == 5 and rows[1].startswith("time_vs_robots,n_robots=3,0,")
     assert len((tmp_path / "time_vs_robots_summary.csv").read_text().splitlines()) == 3
     assert (tmp_path / "time_vs_robots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["time_vs_robots.csv", "time_vs_robots.png", "time_vs_robots_summary.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".cadqn-study.lock", "time_vs_robots.csv", "time_vs_robots.db",
+                                                          "time_vs_robots.png", "time_vs_robots_summary.csv"]
 
 
 def test_the_conflict_study_scores_batches_of_cases(tmp_path):
@@ -66,18 +67,18 @@ def test_a_killed_study_resumes_to_the_same_csv(tmp_path):
     args = ["time_vs_robots", "--runs", "4", "--robots", "3", "4", "5", "--targets", "3", "--area", "40", "40", "--time-limit", "30", "--no-progress", "--workers", "2"]
     whole = cadqn_study(*args, "--out", str(tmp_path / "whole"))
     assert whole.returncode == 0, whole.stderr
-    table = tmp_path / "cut" / "time_vs_robots.csv"
+    table, cut = tmp_path / "cut" / "time_vs_robots.csv", tmp_path / "cut"
     proc = subprocess.Popen(study_command(*args, "--out", str(tmp_path / "cut")), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:
-            if table.exists() and len(table.read_bytes().splitlines()) >= 1 + 3:
+            if stored_rows(cut) >= 3:
                 break
             time.sleep(0.02)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the study and its workers, mid-study
         proc.wait()
-    kept = len(table.read_bytes().splitlines()) - 1
+    kept = stored_rows(cut)
     assert 3 <= kept < 12, "the kill came too late to interrupt the study"
     resumed = cadqn_study(*args, "--out", str(tmp_path / "cut"))
     assert resumed.returncode == 0, resumed.stderr

@@ -1,7 +1,9 @@
 """Stand-ins for the shipped policies in study runs (the tests' greedy double), as
 top-level functions so that spawned study workers can unpickle them, and the command
-line that runs ``cadqn study`` with them in a fresh process."""
+line that runs ``cadqn study`` with them in a fresh process, and a look into a study's
+store."""
 
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -43,3 +45,12 @@ def study_command(*args: str, double: bool = True) -> list[str]:
 def cadqn_study(*args: str, double: bool = True, timeout: float = 120) -> subprocess.CompletedProcess:
     """Run ``cadqn study ARGS`` to the end."""
     return subprocess.run(study_command(*args, double=double), capture_output=True, text=True, timeout=timeout)
+
+
+def stored_rows(folder: Path, study: str = "time_vs_robots") -> int:
+    """Rows in the store of ``study`` in ``folder``, read-only (0 while there is none)."""
+    try:
+        with sqlite3.connect(f"file:{folder / (study + '.db')}?mode=ro", uri=True, timeout=5) as db:
+            return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet, or its tables not yet
+        return 0

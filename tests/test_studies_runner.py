@@ -1,12 +1,13 @@
-"""The study runner in-process: seeds, the table, resume after an interruption or a torn
-row, the same CSV with any number of workers, and refusing to mix other settings."""
+"""The study runner in-process: seeds, the table, resume after an interruption, the same
+CSV with any number of workers, and refusing to mix other settings."""
+
 
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
 import pytest
-from test_studies_doubles import double_pair
+from test_studies_doubles import double_pair, stored_rows
 
 from cadqn_sb3.studies.catalog import STUDIES
 from cadqn_sb3.studies.runner import plan, run_study
@@ -54,19 +55,10 @@ def test_interrupted_then_resumed_gives_the_same_csv(tmp_path, reference):
 
     with pytest.raises(KeyboardInterrupt):
         run(tmp_path, on_row=stop_after_two)
-    assert len((tmp_path / "time_vs_robots.csv").read_text().splitlines()) == 1 + 2  # both rows kept
+    assert stored_rows(tmp_path) == 2  # both rows kept, in the store
     again = run(tmp_path)
     assert (again.resumed, again.ran) == (2, 2 * RUNS - 2)
     assert again.table.read_bytes() == reference
-
-
-def test_a_row_torn_by_a_kill_is_dropped_and_redone(tmp_path, reference):
-    table = tmp_path / "time_vs_robots.csv"
-    lines = reference.decode().splitlines(keepends=True)
-    table.write_text("".join(lines[:3]) + lines[3][:40])  # two rows, then half a row
-    again = run(tmp_path)
-    assert (again.resumed, again.ran) == (2, 2 * RUNS - 2)
-    assert table.read_bytes() == reference
 
 
 def test_a_finished_study_runs_nothing_again(tmp_path, reference):

@@ -1,20 +1,21 @@
-"""Study tables that cannot be corrupted: one writer per folder, rows checked on resume
-(intact rows kept, damaged or repeated ones dropped by row number and run again, the
-rest refused in one line), and workers that end quietly with their parent."""
+"""Study tables that cannot be corrupted: one writer per folder (a ``filelock``), rows in
+a transactional store whose edited rows are found by their checksum, reported by setting
+and run and run again, files in the store's place refused in one line, and workers that
+end quietly with their parent."""
 
-import csv
-import io
+import json
 import os
 import signal
+import sqlite3
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
-from test_studies_doubles import study_command
+from test_studies_doubles import stored_rows, study_command
 from test_studies_runner import RUNS, run
 
-from cadqn_sb3.studies.runner import lock_folder
+from cadqn_sb3.studies.runner import LOCK_NAME, lock_folder
 
 
 @pytest.fixture(scope="module")
@@ -22,22 +23,12 @@ def reference(tmp_path_factory) -> bytes:
     return run(tmp_path_factory.mktemp("ref")).table.read_bytes()
 
 
-def resume_from(tmp_path: Path, text: str) -> tuple[object, list[str], bytes]:
-    """Resume a study whose table holds ``text``: its output, its notices, the table."""
-    (tmp_path / "time_vs_robots.csv").write_text(text)
-    notices: list[str] = []
-    out = run(tmp_path, notice=notices.append)
-    return out, notices, out.table.read_bytes()
-
-
-def csv_line(fields: list[str]) -> str:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow(fields)
-    return buf.getvalue()
-
-
-def lines_of(reference: bytes) -> list[str]:
-    return reference.decode().splitlines(keepends=True)
+def edit_stored(folder: Path, change) -> None:
+    """Apply ``change(row) -> row`` to the stored text of n_robots=3 run 1, keeping its
+    stored checksum (an edit by hand, e.g. with the sqlite3 shell)."""
+    with sqlite3.connect(folder / "time_vs_robots.db") as db:
+        (text,) = db.execute("SELECT row FROM runs WHERE setting = 'n_robots=3' AND run = 1").fetchone()
+        db.execute("UPDATE runs SET row = ? WHERE setting = 'n_robots=3' AND run = 1", (change(text),))
 
 
 def test_a_second_study_into_the_same_folder_is_refused_at_once(tmp_path):
@@ -47,9 +38,9 @@ def test_a_second_study_into_the_same_folder_is_refused_at_once(tmp_path):
         with pytest.raises(ValueError, match="^--out: another cadqn study is writing into"):
             run(tmp_path)
         assert time.monotonic() - start < 5
-        assert list(tmp_path.iterdir()) == []
+        assert [p.name for p in tmp_path.iterdir()] == [LOCK_NAME]  # nothing else was written
     finally:
-        os.close(lock)
+        lock.release()
     assert run(tmp_path).ran == 2 * RUNS  # the lock is released with its holder
 
 
@@ -59,76 +50,69 @@ def test_the_real_command_refuses_a_concurrent_study_in_one_line(tmp_path):
         out = subprocess.run(study_command("time_vs_robots", "--runs", "1", "--out", str(tmp_path), "--no-progress"),
                              capture_output=True, text=True, timeout=60)
     finally:
-        os.close(lock)
+        lock.release()
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert "another cadqn study is writing into" in out.stderr
 
 
-def test_duplicated_rows_are_counted_once(tmp_path, reference):
-    lines = lines_of(reference)
-    out, notices, table = resume_from(tmp_path, "".join(lines[:3] + lines[1:3] + lines[3:4]))
-    assert table == reference and (out.resumed, out.ran) == (3, 2 * RUNS - 3)
-    assert len(notices) == 1 and "dropped 2 damaged or repeated row(s)" in notices[0]
-    assert "row 4: repeats n_robots=3 run 0 of row 2" in notices[0] and "time_vs_robots.csv" in notices[0]
+@pytest.mark.parametrize("change", [
+    lambda t: t.replace('"success":true', '"success":"yes"').replace('"success":false', '"success":"yes"'),
+    lambda t: json.dumps({**json.loads(t), "simulated_time_s": 1.0}, separators=(",", ":")),
+    lambda t: json.dumps({**json.loads(t), "collisions": "none"}, separators=(",", ":")),
+    lambda t: t[:-10],
+], ids=["success-to-yes", "time-edited", "text-in-a-number-column", "cut-short"])
+def test_an_edited_stored_row_is_reported_by_name_and_run_again(tmp_path, reference, change):
+    run(tmp_path)
+    edit_stored(tmp_path, change)
+    notices: list[str] = []
+    again = run(tmp_path, notice=notices.append)
+    assert (again.resumed, again.ran) == (2 * RUNS - 1, 1)
+    assert again.table.read_bytes() == reference  # the edit is gone, the run's true row is back
+    assert len(notices) == 1 and "time_vs_robots.db: 1 row(s) changed after they were stored" in notices[0]
+    assert notices[0].endswith("to be run again: n_robots=3 run 1")
 
 
-def test_a_row_cut_mid_file_is_dropped_and_run_again(tmp_path, reference):
-    lines = lines_of(reference)
-    out, notices, table = resume_from(tmp_path, "".join(lines[:2] + [lines[2][:30] + "\n"] + lines[3:5]))
-    assert table == reference and (out.resumed, out.ran) == (3, 2 * RUNS - 3)
-    assert len(notices) == 1 and "row 3: has " in notices[0] and "cut short or run together" in notices[0]
+def test_a_row_moved_to_another_key_is_found(tmp_path, reference):
+    run(tmp_path)
+    with sqlite3.connect(tmp_path / "time_vs_robots.db") as db:  # run 2's row, text and checksum, under run 1
+        db.execute("DELETE FROM runs WHERE setting = 'n_robots=3' AND run = 1")
+        db.execute("INSERT INTO runs SELECT setting, 1, row, sha256 FROM runs WHERE setting = 'n_robots=3' AND run = 2")
+    notices: list[str] = []
+    assert run(tmp_path, notice=notices.append).table.read_bytes() == reference
+    assert notices[0].endswith("n_robots=3 run 1")
 
 
-def test_two_rows_run_together_are_both_dropped(tmp_path, reference):
-    lines = lines_of(reference)
-    glued = lines[1].rstrip("\n") + lines[2]  # a writer that lost its newline, then another row
-    out, notices, table = resume_from(tmp_path, "".join(lines[:1] + [glued] + lines[3:4]))
-    assert table == reference and out.resumed == 1
-    assert "row 2: has " in notices[0]
+def test_the_csv_is_an_export_an_edit_to_it_is_not_kept(tmp_path, reference):
+    out = run(tmp_path)
+    out.table.write_text(out.table.read_text().replace("n_robots=3", "n_robots=9"))
+    assert run(tmp_path).table.read_bytes() == reference
 
 
-def test_rows_that_disagree_are_both_dropped(tmp_path, reference):
-    lines = lines_of(reference)
-    other = lines[1].replace(",True,", ",False,", 1) if ",True," in lines[1] else lines[1].replace(",False,", ",True,", 1)
-    assert other != lines[1]
-    out, notices, table = resume_from(tmp_path, "".join(lines[:3] + [other]))
-    assert table == reference and out.resumed == 1
-    assert "row 2: n_robots=3 run 0 differs from row 4" in notices[0]
+def test_a_table_without_its_store_is_refused_in_one_line(tmp_path, reference):
+    (tmp_path / "time_vs_robots.csv").write_bytes(reference)
+    with pytest.raises(ValueError, match=r"^--out: \S+time_vs_robots.csv exists without its study store time_vs_robots.db"):
+        run(tmp_path)
 
 
-def test_a_key_value_that_does_not_parse_drops_its_row(tmp_path, reference):
-    lines = lines_of(reference)
-    fields = next(csv.reader([lines[2]]))
-    fields[2] = "one"
-    bad = csv_line(fields)
-    out, notices, table = resume_from(tmp_path, "".join(lines[:2] + [bad]))
-    assert table == reference and out.resumed == 1
-    assert "row 3: run 'one' is not an integer" in notices[0]
-
-
-@pytest.mark.parametrize("header", ["garbage\n", "setting,study,run,seed,config_hash\n", "\xff\xfe\n"])
-def test_a_corrupt_header_is_refused_in_one_line_naming_file_and_row(tmp_path, reference, header):
-    table = tmp_path / "time_vs_robots.csv"
-    table.write_bytes(header.encode("latin-1") + b"".join(line.encode() for line in lines_of(reference)[1:]))
-    with pytest.raises(ValueError, match=r"^--out: \S+time_vs_robots.csv row 1: not a study table header") as err:
+@pytest.mark.parametrize("content", [b"garbage that is no database" * 10, b"\xff\xfe"], ids=["text", "binary"])
+def test_a_file_that_is_not_a_store_is_refused_in_one_line_naming_it(tmp_path, content):
+    (tmp_path / "time_vs_robots.db").write_bytes(content)
+    with pytest.raises(ValueError, match=r"^--out: \S+time_vs_robots.db is not a study store") as err:
         run(tmp_path)
     assert "\n" not in str(err.value)
 
 
-def test_a_folder_where_the_table_goes_is_refused(tmp_path):
-    (tmp_path / "time_vs_robots.csv").mkdir()
-    with pytest.raises(ValueError, match=r"time_vs_robots.csv is not a regular file"):
+def test_a_store_of_another_study_is_refused(tmp_path):
+    run(tmp_path)
+    with sqlite3.connect(tmp_path / "time_vs_robots.db") as db:
+        db.execute("UPDATE meta SET value = 'mrt_share' WHERE key = 'study'")
+    with pytest.raises(ValueError, match=r"holds study 'mrt_share', not 'time_vs_robots'"):
         run(tmp_path)
 
 
-def test_a_result_value_that_cannot_be_read_is_refused_naming_its_row(tmp_path, reference):
-    lines = lines_of(reference)
-    header = next(csv.reader([lines[0]]))
-    fields = next(csv.reader([lines[3]]))
-    fields[header.index("simulated_time_s")] = "soon"
-    bad = csv_line(fields)
-    (tmp_path / "time_vs_robots.csv").write_text("".join(lines[:3] + [bad] + lines[4:]))
-    with pytest.raises(ValueError, match=r"row 4 \(n_robots=3 run 2\) holds a value that cannot be read"):
+def test_a_folder_where_the_store_goes_is_refused(tmp_path):
+    (tmp_path / "time_vs_robots.db").mkdir()
+    with pytest.raises(ValueError, match=r"time_vs_robots.db is not a regular file"):
         run(tmp_path)
 
 
@@ -136,9 +120,8 @@ def test_workers_end_quietly_when_the_parent_is_killed(tmp_path):
     args = ["time_vs_robots", "--runs", "6", "--robots", "3", "4", "--targets", "3", "--area", "40", "40",
             "--time-limit", "30", "--no-progress", "--workers", "2", "--out", str(tmp_path)]
     proc = subprocess.Popen(study_command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    table = tmp_path / "time_vs_robots.csv"
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None and not (table.exists() and len(table.read_bytes().splitlines()) >= 2):
+    while time.monotonic() < deadline and proc.poll() is None and stored_rows(tmp_path) < 1:
         time.sleep(0.02)
     assert proc.poll() is None, "the study ended before it could be killed"
     proc.send_signal(signal.SIGKILL)  # the parent only: its workers are left behind
@@ -172,13 +155,13 @@ def test_a_study_stopped_by_a_signal_resumes_to_the_same_csv(tmp_path, whole, si
     proc = subprocess.Popen(study_command(*KILL_ARGS, "--out", str(tmp_path)), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_sigint)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None and not (table.exists() and len(table.read_bytes().splitlines()) >= 4):
+    while time.monotonic() < deadline and proc.poll() is None and stored_rows(tmp_path) < 3:
         time.sleep(0.02)
     assert proc.poll() is None, "the study ended before the signal"
     (os.killpg if group else os.kill)(proc.pid, sig)
     err = proc.communicate(timeout=60)[1]  # EOF: the study and all its workers are gone
     assert proc.returncode != 0 and "Traceback" not in err, err
-    kept = len(table.read_bytes().splitlines()) - 1
+    kept = stored_rows(tmp_path)
     assert 3 <= kept < 12, "the signal came too late to interrupt the study"
     resumed = subprocess.run(study_command(*KILL_ARGS, "--out", str(tmp_path)), capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0 and "found done" in resumed.stdout, resumed.stderr

@@ -142,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress,
                        executor=args.executor, address=args.address)
     print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")
-    for row in read_rows(output.summary)[1]:
+    for row in read_rows(output.summary):
         print("  " + ", ".join(f"{k}={_short(v)}" for k, v in row.items()))
     for path in (output.table, output.summary, output.figure):
         print(f"wrote {path}")

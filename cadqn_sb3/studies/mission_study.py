@@ -22,6 +22,12 @@ from cadqn_sb3.runtime.mission import run_mission
 from cadqn_sb3.studies.figures import mission_figure
 from cadqn_sb3.studies.study import setting_label
 
+def sample_std(values: np.ndarray) -> float:
+    """The sample standard deviation (``ddof=1``) of ``values``; NaN for a single value,
+    which has none (written ``nan`` in the summary, drawn without an error bar)."""
+    return float(values.std(ddof=1)) if values.size > 1 else float("nan")
+
+
 #: Summary fields that are not results (they are the mission's settings).
 _SKIP = {"config", "seed"}
 
@@ -72,7 +78,8 @@ class MissionStudy:
     def summarise(self, settings: list[dict[str, Any]], rows: list[dict[str, str]]) -> list[dict[str, Any]]:
         """Per setting: runs, % completed, mission time mean/std (s, failures at the time
         limit), completion time of the completed missions mean/std, messages, collisions,
-        safety interventions and distance."""
+        safety interventions and distance. The std is the sample std (:func:`sample_std`:
+        NaN from one value)."""
         out = []
         for setting in settings:
             mine = [r for r in rows if r["setting"] == setting_label(setting)]
@@ -86,9 +93,9 @@ class MissionStudy:
                 "runs": len(mine),
                 "completed_pct": 100.0 * float(done.mean()),
                 "time_mean_s": float(times.mean()),
-                "time_std_s": float(times.std()),
+                "time_std_s": sample_std(times),
                 "completion_mean_s": float(completed.mean()) if completed.size else None,
-                "completion_std_s": float(completed.std()) if completed.size else None,
+                "completion_std_s": sample_std(completed) if completed.size else None,
                 "messages_mean": float(np.mean([float(r["messages"]) for r in mine])),
                 "collisions_total": int(sum(int(r["collisions"]) for r in mine)),
                 "interventions_mean": float(np.mean([float(r["safety_interventions"]) for r in mine])),

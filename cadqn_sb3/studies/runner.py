@@ -2,26 +2,33 @@
 
 * **Pool**: ``workers`` processes (a ``multiprocessing`` pool, forked where the platform
   can, so a caller needs no ``__main__`` guard; spawned elsewhere, which needs a picklable
-  ``loader``); each loads its resources (the policies) once through ``loader`` and then
-  runs tasks as they come. The pool starts before the progress bar's thread, so nothing
-  but the main thread is forked.
-* **Resume**: every finished task's row is appended to ``<out>/<study>.csv`` and flushed
-  to disk at once. Started again with the same options, a study skips the tasks whose rows
-  are there; a row cut short by a kill is dropped and redone. Each row carries
-  ``config_hash``, a digest of everything the task depended on (the full mission config,
-  or the policy and batch size), so resuming with other settings (say another
+  ``loader``), or with ``executor="ray"`` Ray's drop-in ``ray.util.multiprocessing.Pool``
+  on a local Ray or a cluster: the same pool code either way. Each worker loads its
+  resources (the policies) once through ``loader`` and then runs tasks as they come. The
+  pool starts before the progress bar's thread, so nothing but the main thread is forked.
+* **Store**: every finished task's row goes into ``<out>/<study>.db``
+  (:mod:`~cadqn_sb3.studies.store`, SQLite), one transaction per row. Started again with
+  the same options, a study skips the tasks whose rows are there; a row whose stored
+  values were changed since is reported by setting and run and run again. Each row
+  carries ``config_hash``, a digest of everything the task depended on (the full mission
+  config, or the policy and batch size), so resuming with other settings (say another
   ``--time-limit``) into the same folder is an error, not a silent mix.
-* **One writer**: a study holds an exclusive lock (``flock``) on its output folder while it
-  runs, so a second study into the same ``--out`` is refused at once instead of mixing
-  rows. Rows read back to resume are checked (:func:`~cadqn_sb3.studies.table.check_table`):
-  damaged or repeated rows are dropped, reported in one line by row number, and run again.
+* **One writer**: a study holds an exclusive lock (``filelock``, the file
+  :data:`LOCK_NAME`) on its output folder while it runs, so a second study into the same
+  ``--out`` is refused at once instead of mixing rows.
+* **Exports**: the table ``<out>/<study>.csv``, the summary and the figure are written
+  from the store when every task is done.
 * **Workers** die with the study: they take the default ``SIGPIPE`` action (no
   ``BrokenPipeError`` traceback when the parent is gone) and, on Linux, ``SIGTERM`` when
   the parent dies.
 * **Determinism**: a task's seed depends only on the study seed and the run index
-  (:func:`~cadqn_sb3.studies.study.run_seed`), and when every task is done the table is
-  rewritten sorted by setting (study order) and run, so the same options give the same
-  CSV, interrupted or not, with any number of workers.
+  (:func:`~cadqn_sb3.studies.study.run_seed`), and the table is exported sorted by setting
+  (study order) and run, so the same options give the same CSV, interrupted or not, with
+  any number of workers, locally or on Ray.
+
+A study plugs in through the :class:`~cadqn_sb3.studies.study.Study` protocol alone
+(settings, ``describe``, ``run``, ``summarise``, ``plot``) and a name in
+:mod:`~cadqn_sb3.studies.catalog`; the runner needs nothing else.
 """
 
 import ctypes
@@ -37,15 +44,17 @@ from typing import Any
 
 from tqdm import tqdm
 
-try:
-    import fcntl
-except ImportError:  # not POSIX (Windows): no folder lock
-    fcntl = None
+from filelock import FileLock, Timeout
 
+from cadqn_sb3.studies.store import StudyStore
 from cadqn_sb3.studies.study import Loader, Study, Task, run_seed
-from cadqn_sb3.studies.table import CheckedTable, RowAppender, check_table, read_rows, write_table
+from cadqn_sb3.studies.table import text_row, write_table
 
 HASH_COLUMN = "config_hash"
+#: The columns every study row starts with (the runner's keys).
+KEY_COLUMNS = ("study", "setting", "run", "seed", HASH_COLUMN)
+#: The lock file a running study holds in its output folder.
+LOCK_NAME = ".cadqn-study.lock"
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,7 @@ _WORKER: dict[str, Any] = {}
 _PR_SET_PDEATHSIG = 1
 
 
-def _init_worker(study: Study, loader: Loader, lock_fd: int | None = None) -> None:
+def _init_worker(study: Study, loader: Loader) -> None:
     # Ctrl-C reaches the whole process group: the parent handles it and ends the pool
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # a result sent to a parent that is gone ends the worker quietly, not in a traceback
@@ -90,40 +99,24 @@ def _init_worker(study: Study, loader: Loader, lock_fd: int | None = None) -> No
             pass
         if os.getppid() == 1:  # the parent died before prctl took effect
             os._exit(0)
-    if lock_fd is not None:  # a forked copy of the parent's lock: only the parent holds it
-        try:
-            os.close(lock_fd)
-        except OSError:
-            pass
     _WORKER["study"], _WORKER["resources"] = study, loader()
 
 
-def lock_folder(out: Path) -> int:
-    """Take the exclusive lock on folder ``out`` (an open descriptor, closed to release);
-    ``ValueError`` if another study holds it."""
-    fd = os.open(out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
-    if fcntl is None:
-        return fd
+def lock_folder(out: Path) -> FileLock:
+    """Take the exclusive lock on folder ``out`` (the file :data:`LOCK_NAME` in it, through
+    ``filelock``; ``release()`` it when done); ``ValueError`` if another study holds it."""
+    lock = FileLock(out / LOCK_NAME)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
+        lock.acquire(timeout=0)
+    except Timeout:
         raise ValueError(f"--out: another cadqn study is writing into {out}; wait for it to finish or choose another --out") from None
-    return fd
+    except OSError as err:
+        raise ValueError(f"--out: cannot lock {out} ({err.strerror or err})") from None
+    return lock
 
 
 def _say(message: str) -> None:
     print(f"cadqn study: {message}", file=sys.stderr)
-
-
-def _recover(table: Path, checked: CheckedTable, notice: Callable[[str], None]) -> None:
-    """Rewrite ``table`` with only its intact rows and report the dropped ones in one line."""
-    if not checked.dropped:
-        return
-    shown = "; ".join(f"row {n}: {why}" for n, why in checked.dropped[:4])
-    more = f"; and {len(checked.dropped) - 4} more" if len(checked.dropped) > 4 else ""
-    notice(f"{table}: dropped {len(checked.dropped)} damaged or repeated row(s), to be run again ({shown}{more})")
-    write_table(table, checked.columns, checked.rows)
 
 
 def _execute(study: Study, resources: Any, task: Task) -> dict[str, Any]:
@@ -138,45 +131,36 @@ def _work(task: Task) -> dict[str, Any]:
     return _execute(_WORKER["study"], _WORKER["resources"], task)
 
 
-def _check_resume(study: Study, tasks: list[Task], rows: list[dict[str, str]], table: Path) -> set[tuple[str, int]]:
+def _check_resume(study: Study, tasks: list[Task], rows: dict[tuple[str, int], dict], store: Path) -> set[tuple[str, int]]:
     """The keys of the planned tasks already done; ``ValueError`` if a finished row was
     made with another seed or other settings."""
     planned = {(t.label, t.run): t for t in tasks}
     done = set()
-    for row in rows:
-        key = (row["setting"], int(row["run"]))
+    for key, row in rows.items():
         task = planned.get(key)
-        if row["study"] != study.name:
-            raise ValueError(f"--out: {table} holds study {row['study']!r}, not {study.name!r}; choose another --out")
         if task is None:
             continue
-        if int(row["seed"]) != task.seed:
-            raise ValueError(f"--seed: {table} was made with another study seed (run {task.run} has seed {row['seed']}, expected {task.seed}); use that --seed or another --out")
+        if row["seed"] != task.seed:
+            raise ValueError(f"--seed: {store} was made with another study seed (run {task.run} has seed {row['seed']}, expected {task.seed}); use that --seed or another --out")
         if row[HASH_COLUMN] != task_hash(study, task):
-            raise ValueError(f"--out: {table} holds {key[0]} run {task.run} made with other settings; use the same options or another --out")
+            raise ValueError(f"--out: {store} holds {key[0]} run {task.run} made with other settings; use the same options or another --out")
         done.add(key)
     return done
 
 
-def _sorted_rows(tasks: list[Task], rows: list[dict[str, str]]) -> list[dict[str, str]]:
+def _export(study: Study, tasks: list[Task], rows: dict[tuple[str, int], dict], out: Path) -> tuple[Path, Path, Path]:
+    """Write the table (every stored row, sorted by setting in study order, then run), the
+    summary of the planned rows and the figure; their paths."""
     order = {t.label: t.index for t in tasks}
-    return sorted(rows, key=lambda r: (order.get(r["setting"], len(order)), r["setting"], int(r["run"])))
-
-
-def _summarise(study: Study, rows: list[dict[str, str]], table: Path) -> list[dict[str, Any]]:
-    """``study.summarise`` of ``rows``; ``ValueError`` naming the first row it cannot read."""
-    try:
-        return study.summarise(study.settings(), rows)
-    except (ValueError, KeyError, TypeError):
-        for number, row in enumerate(rows, start=2):
-            try:
-                study.summarise(study.settings(), [row])
-            except (ValueError, KeyError, TypeError) as err:
-                raise ValueError(
-                    f"--out: {table} row {number} ({row['setting']} run {row['run']}) holds a value that cannot be read "
-                    f"({type(err).__name__}: {err}); delete that row to run it again"
-                ) from None
-        raise
+    ordered = [rows[k] for k in sorted(rows, key=lambda k: (order.get(k[0], len(order)), k[0], k[1]))]
+    columns = list(ordered[0]) if ordered else list(KEY_COLUMNS)
+    if any(list(row) != columns for row in ordered):
+        raise ValueError(f"--out: {out} holds rows with other columns than this version's (made by another version?); use another --out")
+    table = write_table(out / f"{study.name}.csv", columns, ordered)
+    planned = [text_row(rows[t.label, t.run]) for t in tasks if (t.label, t.run) in rows]
+    summary = study.summarise(study.settings(), planned)
+    summary_path = write_table(out / f"{study.name}_summary.csv", list(summary[0]) if summary else ["setting"], summary)
+    return table, summary_path, study.plot(summary, out / f"{study.name}.png")
 
 
 def run_study(
@@ -198,51 +182,68 @@ def run_study(
         fail early, and once per worker).
     :param on_row: called with the number of rows written so far after each one
         (e.g. a progress hook; it may raise ``KeyboardInterrupt`` to stop the study).
-    :param notice: reports, in one line, rows dropped from a damaged table.
-    :param executor: ``local`` (a process pool of ``workers``) or ``ray``
-        (:mod:`~cadqn_sb3.studies.ray_executor`; ``address`` names an existing cluster).
+    :param notice: reports, in one line, stored rows found changed (run again).
+    :param executor: ``local`` (a process pool of ``workers``) or ``ray`` (Ray's pool of
+        ``workers``, :mod:`~cadqn_sb3.studies.ray_pool`; ``address`` names an existing
+        cluster).
     :raises ValueError: one line, if another study is writing into ``out``, the table
         cannot be resumed, or it holds another study, seed or settings.
     """
     out.mkdir(parents=True, exist_ok=True)
     lock = lock_folder(out)
     try:
-        return _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, lock, executor, address)
+        store = _open_store(study, out)
+        try:
+            return _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, store, executor, address)
+        finally:
+            store.close()
     finally:
-        os.close(lock)
+        lock.release()
 
 
-def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, lock, executor="local", address=None) -> StudyOutput:
-    table = out / f"{study.name}.csv"
-    tasks = plan(study, runs, study_seed)
+def _open_store(study: Study, out: Path) -> StudyStore:
+    """The study's store in ``out``; ``ValueError`` if a table is there without one (the
+    CSV alone cannot be resumed from: it is an export)."""
+    path, table = out / f"{study.name}.db", out / f"{study.name}.csv"
+    if not path.exists() and table.exists():
+        raise ValueError(f"--out: {table} exists without its study store {path.name} (made by an older version, or the store "
+                         "was removed); move the CSV away or choose another --out")
     try:
-        checked = check_table(table)
+        return StudyStore(path, study.name)
     except ValueError as err:
         raise ValueError(f"--out: {err}") from None
-    columns, rows = checked.columns, checked.rows
-    done = _check_resume(study, tasks, rows, table)
-    _recover(table, checked, notice)
+
+
+def _pool(executor: str, workers: int, tasks: int, initargs: tuple, address: str | None):
+    """A pool of study workers, each set up by :func:`_init_worker`: a
+    ``multiprocessing`` pool (forked where the platform can) or Ray's drop-in
+    ``ray.util.multiprocessing.Pool`` (:mod:`~cadqn_sb3.studies.ray_pool`)."""
+    if executor == "ray":
+        from cadqn_sb3.studies.ray_pool import ray_pool
+
+        return ray_pool(workers, _init_worker, initargs, address)
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    return multiprocessing.get_context(method).Pool(min(workers, tasks), initializer=_init_worker, initargs=initargs)
+
+
+def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, store, executor, address) -> StudyOutput:
+    tasks = plan(study, runs, study_seed)
+    rows = store.rows(notice)
+    done = _check_resume(study, tasks, rows, store.path)
     todo = [t for t in tasks if (t.label, t.run) not in done]
     resources = loader()
-    appender: RowAppender | None = None
     written = 0
     pool = None
-    if executor == "ray":
-        from cadqn_sb3.studies.ray_executor import ray_rows
-
-        results = ray_rows(study, loader, todo, _execute, address, workers) if todo else iter(())
-    elif workers > 1 and len(todo) > 1:
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        pool = multiprocessing.get_context(method).Pool(min(workers, len(todo)), initializer=_init_worker, initargs=(study, loader, lock if method == "fork" else None))
+    if todo and (executor == "ray" or (workers > 1 and len(todo) > 1)):
+        pool = _pool(executor, workers, len(todo), (study, loader), address)
         results = pool.imap_unordered(_work, todo)
     else:
         results = (_execute(study, resources, t) for t in todo)
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress)
     try:
         for row in results:
-            if appender is None:
-                appender = RowAppender(table, columns or list(row))
-            appender.append(row)
+            store.add(row)
+            rows[row["setting"], row["run"]] = row
             written += 1
             bar.update()
             if on_row is not None:
@@ -251,16 +252,6 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
         if pool is not None:
             pool.terminate()
             pool.join()
-        if hasattr(results, "close"):
-            results.close()  # a Ray generator: cancel what is left, shut Ray down
-        if appender is not None:
-            appender.close()
         bar.close()
-    columns, rows = read_rows(table)
-    rows = _sorted_rows(tasks, rows)
-    write_table(table, columns, rows)
-    planned = {(t.label, t.run) for t in tasks}
-    summary = _summarise(study, [r for r in rows if (r["setting"], int(r["run"])) in planned], table)
-    summary_path = write_table(out / f"{study.name}_summary.csv", list(summary[0]) if summary else ["setting"], summary)
-    figure = study.plot(summary, out / f"{study.name}.png")
-    return StudyOutput(table, summary_path, figure, len(done), written)
+    table, summary, figure = _export(study, tasks, rows, out)
+    return StudyOutput(table, summary, figure, len(done), written)
