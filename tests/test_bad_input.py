@@ -26,8 +26,8 @@ from cadqn_sb3.envs.conflict_instances import ConflictInstance
 from cadqn_sb3.portable import PRETRAINED_DIR
 from cadqn_sb3.runtime.mission import MissionConfig
 
-CONFLICT_POLICY = str(PRETRAINED_DIR / "conflict_extended" / "policy.json")
-FREE_POLICY = str(PRETRAINED_DIR / "conflict_free" / "policy.json")
+CONFLICT_POLICY = str(PRETRAINED_DIR / "conflict_extended" / "policy.safetensors")
+FREE_POLICY = str(PRETRAINED_DIR / "conflict_free" / "policy.safetensors")
 QUICK = ["--time-limit", "5"]
 
 #: (argv, text the one error line must hold). ``{tmp}`` is a fresh folder; ``{file}`` an
@@ -156,8 +156,8 @@ def test_a_bad_command_line_is_one_line_and_exit_2(places, capsys, argv, expecte
 @pytest.mark.parametrize("argv, option, name", OUTPUTS, ids=[f"{a[0]} {o}" for a, o, _ in OUTPUTS])
 def test_an_output_path_that_cannot_be_written_is_refused_before_the_work(places, capsys, argv, option, name, bad):
     template, message = FOLDER_IN_PLACE if (name.endswith("/") and bad == "in its place") else BAD_PATHS[bad]
-    if argv[0] == "export" and bad == "in its place":  # -o FILE is fine (FILE.json, FILE.npz): a folder named FILE.json is not
-        (Path(places["tmp"]) / "taken.json").mkdir()
+    if argv[0] == "export" and bad == "in its place":  # -o FILE is fine (FILE.safetensors): a folder named FILE.safetensors is not
+        (Path(places["tmp"]) / "taken.safetensors").mkdir()
         template, message = "{tmp}/taken", "is a folder"
     path = template.format(name=name.rstrip("/"), **places)
     argv = [a.format(**places) for a in argv] + [path]

@@ -84,7 +84,7 @@ def test_a_payload_where_the_loader_looks_is_refused_in_one_line(clean, tmp_path
     err = capsys.readouterr().err
     assert err.startswith(f"cadqn {command}: error: ") and message in err and err.count("\n") == 1, err
     assert not canary.exists()
-    assert not (tmp_path / "policy.json").exists()
+    assert not (tmp_path / "policy.safetensors").exists()
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))

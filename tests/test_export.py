@@ -8,6 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from safetensors import safe_open
 import torch as th
 import yaml
 from stable_baselines3 import DQN
@@ -17,6 +18,7 @@ from cadqn_sb3.cli import main
 from cadqn_sb3.export import export_checkpoint, policy_export
 from cadqn_sb3.policies import ConflictFreePolicy, ConflictPolicy
 from cadqn_sb3.portable import load
+from cadqn_sb3.portable.format import read_policy_file
 from cadqn_sb3.training.replay_buffer import MaskedDictReplayBuffer
 
 
@@ -42,14 +44,14 @@ def checkpoint(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def exported(checkpoint, tmp_path_factory) -> tuple[dict, Path]:
     written = export_checkpoint(checkpoint, tmp_path_factory.mktemp("out") / "policy")
-    return json.loads(written.header.read_text()), written.header
+    return read_policy_file(written.policy)[0], written.policy
 
 
 def test_export_writes_a_header_describing_the_conflict_network(exported):
     header, _ = exported
     assert {k: header[k] for k in ("format", "format_version", "game", "obs_mode", "state_size", "input_size")} == {
         "format": "cadqn-policy",
-        "format_version": 1,
+        "format_version": 2,
         "game": "conflict",
         "obs_mode": "extended",
         "state_size": 12,
@@ -70,13 +72,13 @@ def test_export_writes_a_header_describing_the_conflict_network(exported):
     assert [layer.get("out_features") for layer in header["layers"]] == [8, 7, 6, None, 5, 5]
 
 
-def test_weights_are_plain_float32_arrays_named_by_layer_and_hashed_in_the_header(exported):
+def test_weights_are_plain_float32_tensors_named_by_layer_with_the_header_as_metadata(exported):
     header, path = exported
-    npz = path.with_suffix(".npz")
-    assert header["weights"] == {"file": "policy.npz", "sha256": hashlib.sha256(npz.read_bytes()).hexdigest()}
-    with np.load(npz, allow_pickle=False) as arrays:
-        assert sorted(arrays.files) == sorted(f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias"))
-        assert arrays["layer5.weight"].shape == (5, 14) and arrays["layer5.weight"].dtype == np.float32
+    assert path.suffix == ".safetensors" and "weights" not in header
+    with safe_open(path, framework="numpy") as f:  # any safetensors reader, no torch
+        assert sorted(f.keys()) == sorted(f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias"))
+        assert f.get_tensor("layer5.weight").shape == (5, 14) and f.get_tensor("layer5.weight").dtype == np.float32
+        assert json.loads(f.metadata()["cadqn_policy"]) == header
 
 
 def test_header_records_how_the_policy_was_made(exported, checkpoint):
@@ -101,7 +103,7 @@ def test_provenance_reads_the_rl_zoo_run_beside_the_checkpoint(checkpoint, tmp_p
     (run / "CADQN-Conflict-v0" / "config.yml").write_text(yaml.dump(config))
     (run / "CADQN-Conflict-v0" / "args.yml").write_text(yaml.dump(OrderedDict([("env", "CADQN-Conflict-v0"), ("seed", 123)])))
     (run / "CADQN-Conflict-v0" / "command.txt").write_text("python -m rl_zoo3.train --algo dqn --seed 123\n")
-    prov = json.loads(export_checkpoint(zip_path, tmp_path / "policy").header.read_text())["provenance"]
+    prov = read_policy_file(export_checkpoint(zip_path, tmp_path / "policy").policy)[0]["provenance"]
     assert prov["zoo"] == {
         "env": "CADQN-Conflict-v0",
         "config": dict(config),
@@ -121,11 +123,11 @@ def test_zoo_yaml_is_read_without_constructing_objects(checkpoint, tmp_path):
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("suffix", [".json", ".npz", ".onnx"])
+@pytest.mark.parametrize("suffix", [".safetensors", ".onnx", ".json", ".npz"])
 def test_a_policy_suffix_on_the_output_is_dropped(checkpoint, tmp_path, suffix):
     written = export_checkpoint(checkpoint, tmp_path / f"sub/pol-1{suffix}")
-    assert (written.header, written.weights, written.onnx) == (tmp_path / "sub/pol-1.json", tmp_path / "sub/pol-1.npz", None)
-    assert load(written.header).game == "conflict"
+    assert (written.policy, written.onnx) == (tmp_path / "sub/pol-1.safetensors", None)
+    assert load(written.policy).game == "conflict"
 
 
 def test_a_checkpoint_of_another_policy_is_refused_in_one_line(tmp_path):
@@ -165,7 +167,7 @@ def test_a_correct_network_with_large_q_values_exports(tmp_path):
     written = export_checkpoint(path, tmp_path / "policy", onnx=True)
     probe = policy_export.probe_inputs(17)
     expected = policy_export.torch_output(body, probe)
-    gap = np.abs(load(written.header).q_values(probe) - expected).max()
+    gap = np.abs(load(written.policy).q_values(probe) - expected).max()
     assert np.abs(expected).max() > 10 and gap > policy_export.TOLERANCE  # the case the absolute bound failed
     assert gap <= policy_export.agreement_bound(expected)
 
@@ -188,10 +190,10 @@ def test_the_agreement_bound_is_1e_5_relative_to_the_q_scale_floored_at_one(scal
 
 def test_re_export_replaces_the_files_and_leaves_no_temporary_files(checkpoint, tmp_path):
     first = export_checkpoint(checkpoint, tmp_path / "policy")
-    first.weights.write_bytes(b"stale")
+    first.policy.write_bytes(b"stale")
     export_checkpoint(checkpoint, tmp_path / "policy")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.json", "policy.npz"]
-    assert load(first.header).input_size == 17
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.safetensors"]
+    assert load(first.policy).input_size == 17
 
 
 # -- the command ---------------------------------------------------------------------
@@ -211,20 +213,21 @@ def test_cadqn_export_writes_policy_beside_the_checkpoint_by_default(checkpoint,
     zip_path = tmp_path / "model.zip"
     zip_path.write_bytes(checkpoint.read_bytes())
     assert main(["export", str(zip_path)]) == 0
-    assert capsys.readouterr().out.split() == ["wrote", str(tmp_path / "policy.json"), "wrote", str(tmp_path / "policy.npz")]
-    assert load(tmp_path / "policy.json").obs_mode == "extended"
+    assert capsys.readouterr().out.split() == ["wrote", str(tmp_path / "policy.safetensors")]
+    assert load(tmp_path / "policy.safetensors").obs_mode == "extended"
 
 
 def test_cadqn_export_into_an_existing_folder_writes_folder_policy(checkpoint, tmp_path):
     assert main(["export", str(checkpoint), "-o", str(tmp_path)]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.json", "policy.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.safetensors"]
 
 
 @pytest.mark.parametrize(
     "name, content, message",
     [
         ("absent.zip", None, "checkpoint not found"),
-        ("model.pt", b"x", "CHECKPOINT must be an SB3 .zip checkpoint, got"),
+        ("model.pt", b"x", "CHECKPOINT must be an SB3 .zip checkpoint (or a legacy policy .json), got"),
+        ("old.json", b"{}", "old.json: header has no 'format' field"),
         ("junk.zip", b"x", "is not a loadable SB3 DQN checkpoint"),
     ],
 )
@@ -235,7 +238,7 @@ def test_cadqn_export_bad_input_is_one_line_and_exit_2(tmp_path, capsys, name, c
     assert main(["export", str(path), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cadqn export: error: ") and message in err and err.count("\n") == 1
-    assert not (tmp_path / "out.json").exists()
+    assert not (tmp_path / "out.safetensors").exists()
 
 
 def test_exported_files_are_readable_by_others_0644_not_0600(checkpoint, tmp_path):
@@ -247,4 +250,18 @@ def test_exported_files_are_readable_by_others_0644_not_0600(checkpoint, tmp_pat
         written = export_checkpoint(checkpoint, tmp_path / "policy")
     finally:
         os.umask(old)
-    assert {stat.S_IMODE(p.stat().st_mode) for p in (written.header, written.weights)} == {0o644}
+    assert stat.S_IMODE(written.policy.stat().st_mode) == 0o644
+
+
+def test_cadqn_export_converts_a_legacy_policy_to_the_same_weights(checkpoint, tmp_path, capsys):
+    from test_portable import legacy_header, load_legacy_quietly, write_legacy_policy
+
+    header, arrays = read_policy_file(export_checkpoint(checkpoint, tmp_path / "new" / "policy").policy)
+    old = write_legacy_policy(tmp_path / "old", legacy_header(header), arrays)
+    assert main(["export", str(old), "-o", str(tmp_path / "converted")]) == 0
+    assert capsys.readouterr().out.split() == ["wrote", str(tmp_path / "converted.safetensors")]
+    converted_header, converted = read_policy_file(tmp_path / "converted.safetensors")
+    assert converted_header == header
+    assert all(converted[k].tobytes() == arrays[k].tobytes() for k in arrays) and sorted(converted) == sorted(arrays)
+    x = np.random.default_rng(0).uniform(-1, 1, (64, 17)).astype(np.float32)
+    assert load(tmp_path / "converted.safetensors").q_values(x).tobytes() == load_legacy_quietly(old).q_values(x).tobytes()

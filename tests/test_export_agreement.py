@@ -6,7 +6,6 @@ ONNX through onnxruntime; both games, both observation modes, both heads.
 
 import hashlib
 import itertools
-import json
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,8 @@ from cadqn_sb3.envs.conflict_instances import targets_for_goal
 from cadqn_sb3.export import export_checkpoint
 from cadqn_sb3.export.onnx_export import run_onnx
 from cadqn_sb3.export.policy_export import agreement_bound
-from cadqn_sb3.portable import load
+from cadqn_sb3.portable import SHIPPED, load, load_pretrained
+from cadqn_sb3.portable.format import read_policy_file
 from cadqn_sb3.training.evaluation import SB3Actor
 
 FREE_GRID = 5
@@ -131,7 +131,7 @@ def original(model, states, masks) -> tuple[np.ndarray, np.ndarray]:
 
 def test_runner_agrees_with_the_original_on_every_state(pair, state_spaces):
     model, written = pair
-    policy = load(written.header)
+    policy = load(written.policy)
     states, masks = state_spaces[policy.game]
     actions, q = original(model, states, masks)
     assert len(states) > (1000 if policy.game == "conflict" else 100)
@@ -141,7 +141,7 @@ def test_runner_agrees_with_the_original_on_every_state(pair, state_spaces):
 
 def test_onnx_agrees_with_the_original_on_every_state(pair, state_spaces):
     model, written = pair
-    policy = load(written.header)
+    policy = load(written.policy)
     states, masks = state_spaces[policy.game]
     actions, q = original(model, states, masks)
     onnx_q = run_onnx(Path(written.onnx).read_bytes(), network_input(states, masks, policy.obs_mode))
@@ -151,6 +151,22 @@ def test_onnx_agrees_with_the_original_on_every_state(pair, state_spaces):
 
 def test_the_header_names_the_onnx_file_its_hash_and_its_tensors(pair):
     _, written = pair
-    header = json.loads(written.header.read_text())
+    header = read_policy_file(written.policy)[0]
     sha = hashlib.sha256(written.onnx.read_bytes()).hexdigest()
     assert header["onnx"] == {"file": "policy.onnx", "sha256": sha, "input": "network_input", "output": "q_values"}
+
+
+LEGACY = Path(__file__).resolve().parent / "data" / "legacy_policies"
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_each_shipped_policy_gives_its_legacy_files_q_values_bit_for_bit_on_every_state(state_spaces, name):
+    from test_portable import load_legacy_quietly
+
+    new, old = load_pretrained(name), load_legacy_quietly(LEGACY / name / "policy.json")
+    states, masks = state_spaces[new.game]
+    x = network_input(states, masks, new.obs_mode)
+    assert new.q_values(x).tobytes() == old.q_values(x).tobytes()
+    np.testing.assert_array_equal(new.act(states, masks), old.act(states, masks))
+    assert {k: v for k, v in old.header.items() if k not in ("format_version", "weights")} == {
+        k: v for k, v in new.header.items() if k != "format_version"}

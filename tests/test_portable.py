@@ -7,17 +7,19 @@ need neither torch nor SB3; the helpers are shared with the other runner test fi
 import hashlib
 import io
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+import safetensors.numpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cadqn_sb3.core import ACTION_NAMES, Action
 from cadqn_sb3.core.observation import network_input
 from cadqn_sb3.portable import shipped
-from cadqn_sb3.portable import Policy, PolicyFileError, load, load_pretrained
+from cadqn_sb3.portable import LegacyFormatWarning, Policy, PolicyFileError, load, load_pretrained
 
 WIDTHS = {"conflict": (6, 5, 4, 3), "conflict_free": (4, 3)}
 
@@ -43,12 +45,12 @@ def layers_for(game: str, input_size: int) -> list[dict]:
 
 
 def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = "linear", bias: bool = True, seed: int = 0):
-    """``(header, arrays)`` of a small random policy (header without the weights hash)."""
+    """``(header, arrays)`` of a small random policy."""
     state_size = 12 if game == "conflict" else 2
     input_size = state_size + (5 if obs_mode == "extended" else 0)
     header = {
         "format": "cadqn-policy",
-        "format_version": 1,
+        "format_version": 2,
         "game": game,
         "obs_mode": obs_mode,
         "state_size": state_size,
@@ -59,7 +61,6 @@ def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = 
         "head": head,
         "bias": bias,
         "provenance": {"made_by": "tests"},
-        "weights": {"file": "policy.npz", "sha256": "0" * 64},
     }
     rng = np.random.default_rng(seed)
     arrays = {}
@@ -71,13 +72,36 @@ def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = 
     return header, arrays
 
 
+def safetensors_bytes(header: object, arrays: dict) -> bytes:
+    """A ``.safetensors`` file of ``arrays`` with ``header`` (JSON-encoded) as its policy metadata."""
+    return safetensors.numpy.save(arrays, metadata={"cadqn_policy": json.dumps(header)})
+
+
+def write_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy") -> Path:
+    """Write ``folder/name.safetensors``: ``weights`` (the file's bytes, or arrays to store
+    with ``header`` as the metadata). Returns its path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.safetensors"
+    path.write_bytes(safetensors_bytes(header, weights) if isinstance(weights, dict) else weights)
+    return path
+
+
+# -- the legacy .json + .npz format --------------------------------------------------
+
+
+def legacy_header(header: dict) -> dict:
+    """``header`` as the legacy format has it: version 1, naming its ``.npz`` (hash fixed by
+    :func:`write_legacy_policy`)."""
+    return {**header, "format_version": 1, "weights": {"file": "policy.npz", "sha256": "0" * 64}}
+
+
 def npz_bytes(arrays: dict) -> bytes:
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     return buffer.getvalue()
 
 
-def write_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True) -> Path:
+def write_legacy_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True) -> Path:
     """Write ``header`` and ``weights`` (an ``.npz``'s bytes or arrays) as ``folder/name.*``;
     with ``fix_hash`` the header gets the weights' true SHA-256. Returns the header path."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -88,6 +112,13 @@ def write_policy(folder: Path, header: dict, weights: bytes | dict, name: str = 
     path = folder / f"{name}.json"
     path.write_text(json.dumps(header))
     return path
+
+
+def load_legacy_quietly(path: Path) -> Policy:
+    """``load`` of a legacy policy, its deprecation warning silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LegacyFormatWarning)
+        return load(path)
 
 
 def reference_q(game: str, arrays: dict, x: np.ndarray, bias: bool = True) -> np.ndarray:
@@ -140,11 +171,14 @@ def test_loaded_policy_reports_its_header(policy_dir):
     assert policy.header["provenance"] == {"made_by": "tests"}
 
 
-def test_the_npz_beside_the_header_loads_the_same_policy(policy_dir):
+def test_a_legacy_policy_loads_the_same_network_with_a_deprecation_warning(policy_dir):
     header, arrays = make_policy("conflict_free", "paper")
-    path = write_policy(policy_dir / "by-npz", header, arrays)
+    path = write_legacy_policy(policy_dir / "legacy", legacy_header(header), arrays)
     x = np.array([[1.0, -1.0], [0.0, 1.0]], dtype=np.float32)
-    np.testing.assert_array_equal(load(path.with_suffix(".npz")).q_values(x), load(path).q_values(x))
+    with pytest.warns(LegacyFormatWarning, match=r"policy.json: the .json \+ .npz policy format is deprecated .*cadqn export"):
+        old = load(path)
+    np.testing.assert_array_equal(old.q_values(x), load(write_policy(policy_dir / "new", header, arrays)).q_values(x))
+    np.testing.assert_array_equal(load_legacy_quietly(path.with_suffix(".npz")).q_values(x), old.q_values(x))
 
 
 @pytest.mark.parametrize("game, obs_mode", GAMES)

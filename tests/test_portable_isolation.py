@@ -40,7 +40,7 @@ print(json.dumps({{"action": action, "imported": sorted(m for m in {heavy!r} if 
 @pytest.fixture(scope="module")
 def policy_path(tmp_path_factory):
     folder = tmp_path_factory.mktemp("isolated")
-    return export_checkpoint(make_checkpoint(folder / "model.zip", seed=5), folder / "policy").header
+    return export_checkpoint(make_checkpoint(folder / "model.zip", seed=5), folder / "policy").policy
 
 
 def run_fresh(code: str, path) -> dict:

@@ -1,5 +1,5 @@
-"""The robot-side install (README, "Robot-side install"): numpy and scipy, then the
-cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
+"""The robot-side install (README, "Robot-side install"): numpy, scipy and safetensors, then
+the cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
 loads a shipped policy with the numpy runner, runs a swarm mission, and finds the
 wheel's zoo_configs."""
 
@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import safetensors
 import scipy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,8 +50,8 @@ print(json.dumps(result.summary(), sort_keys=True, default=str))
 
 @pytest.fixture(scope="module")
 def robot_python(tmp_path_factory) -> Path:
-    """A venv with numpy and scipy only (the test's own copies, linked in) and the
-    cadqn-sb3 wheel built from this tree, installed with ``--no-deps``."""
+    """A venv with numpy, scipy and safetensors only (the test's own copies, linked in) and
+    the cadqn-sb3 wheel built from this tree, installed with ``--no-deps``."""
     work = tmp_path_factory.mktemp("robot")
     shutil.copytree(ROOT, work / "src", symlinks=True, ignore=shutil.ignore_patterns(*NOT_SHIPPED))
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
@@ -59,10 +60,10 @@ def robot_python(tmp_path_factory) -> Path:
     (wheel,) = (work / "dist").glob("cadqn_sb3-*.whl")
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(work / "venv")], check=True, timeout=120)
     python = work / "venv" / "bin" / "python"
-    # "pip install numpy scipy" without a network: link this interpreter's copies in
+    # "pip install numpy scipy safetensors" without a network: link this interpreter's copies in
     scientific = work / "numpy_scipy"
     scientific.mkdir()
-    for package in (np, scipy):
+    for package in (np, scipy, safetensors):
         home = Path(package.__file__).parent
         for entry in home.parent.glob(f"{package.__name__}*"):  # the package, its .libs and dist-info
             if entry.name.split("-")[0].split(".")[0] == package.__name__:
@@ -84,7 +85,7 @@ def on_robot(python: Path, code: str) -> str:
     return done.stdout.strip().splitlines()[-1]
 
 
-def test_a_robot_with_numpy_and_scipy_only_runs_a_shipped_policy(robot_python):
+def test_a_robot_with_numpy_scipy_and_safetensors_only_runs_a_shipped_policy(robot_python):
     from cadqn_sb3.portable import load_pretrained
 
     out = json.loads(on_robot(robot_python, ON_THE_ROBOT))
@@ -99,7 +100,7 @@ def test_the_wheel_carries_the_zoo_configs(robot_python):
     assert out["zoo_config"] == (ROOT / "zoo_configs" / "dqn.yml").read_text()
 
 
-def test_a_robot_with_numpy_and_scipy_only_runs_a_mission(robot_python):
+def test_a_robot_with_numpy_scipy_and_safetensors_only_runs_a_mission(robot_python):
     from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
     from cadqn_sb3.runtime.policies import load_policy_pair
 

@@ -145,7 +145,7 @@ def main_exit_code(*args: str) -> int:
 
 def test_a_policy_file_for_the_wrong_game_is_refused(tmp_path):
     runner = pytest.importorskip("cadqn_sb3.portable")
-    free = runner.PRETRAINED_DIR / "conflict_free" / "policy.json"
+    free = runner.PRETRAINED_DIR / "conflict_free" / "policy.safetensors"
     if not free.exists():
         pytest.skip("the shipped conflict-free policy is not installed yet")
     out = cadqn("--conflict-policy", str(free), double=False)
@@ -155,7 +155,7 @@ def test_a_policy_file_for_the_wrong_game_is_refused(tmp_path):
 
 def test_the_shipped_policies_run_a_mission(tmp_path):
     runner = pytest.importorskip("cadqn_sb3.portable")
-    if not all((runner.PRETRAINED_DIR / n / "policy.json").exists() for n in ("conflict_extended", "conflict_free")):
+    if not all((runner.PRETRAINED_DIR / n / "policy.safetensors").exists() for n in ("conflict_extended", "conflict_free")):
         pytest.skip("the shipped policies are not installed yet")
     out = cadqn(*QUICK, "--json", str(tmp_path / "m.json"), double=False)
     assert out.returncode == 0, out.stderr

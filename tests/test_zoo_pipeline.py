@@ -135,7 +135,7 @@ def test_packaging_writes_every_shipped_file(curriculum):
     assert out.returncode == 0, out.stderr[-3000:]
     folder = curriculum / "pretrained" / "conflict_paper"
     expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
-                "policy.json", "policy.npz", "policy.onnx", "provenance.json", "README.md"}
+                "policy.safetensors", "policy.onnx", "provenance.json", "README.md"}
     assert expected <= {p.name for p in folder.iterdir()}
     figure = curriculum / "figures" / "training_curve_conflict_paper.png"
     assert figure.read_bytes() == (folder / "training_curve.png").read_bytes()

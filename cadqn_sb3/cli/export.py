@@ -11,18 +11,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``export`` on the ``cadqn`` subcommand parser ``sub``."""
     p = sub.add_parser(
         "export",
-        help="turn an SB3 .zip checkpoint into a portable policy (.json + .npz, optionally .onnx)",
-        description="Write the policy in CHECKPOINT as POLICY.json (header: game, observation mode, sizes, "
-        "action names, layers, provenance, weights hash) and POLICY.npz (weights), which "
+        help="turn an SB3 .zip checkpoint into a portable policy (.safetensors, optionally .onnx)",
+        description="Write the policy in CHECKPOINT as POLICY.safetensors (the weights, and as its metadata the "
+        "header: game, observation mode, sizes, action names, layers, provenance), which "
         "cadqn_sb3.portable runs with numpy only. The export is checked against the "
-        "torch network before anything is written, and files appear only when complete.",
+        "torch network before anything is written, and files appear only when complete. "
+        "Given a policy .json of the legacy .json + .npz format instead, rewrites it as "
+        "POLICY.safetensors with the same weights.",
     )
-    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint of a CA-DQN policy (e.g. as rl-zoo writes it)")
+    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint of a CA-DQN policy (e.g. as rl-zoo writes it), or a legacy policy .json to convert")
     p.add_argument(
         "-o",
         "--output",
         type=Path,
-        help="output path without suffix; writes OUTPUT.json and OUTPUT.npz, creating folders; an "
+        help="output path without suffix; writes OUTPUT.safetensors, creating folders; an "
         "existing folder means FOLDER/policy (default: 'policy' beside the checkpoint, the name the "
         "shipped policies use)",
     )
@@ -37,20 +39,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Export ``args.checkpoint`` and print the files written."""
-    from cadqn_sb3.export.policy_export import export_checkpoint
+    """Export (or convert) ``args.checkpoint`` and print the files written."""
+    from cadqn_sb3.export.policy_export import convert_legacy, export_checkpoint, output_stem
 
-    if args.checkpoint.suffix != ".zip":
-        raise CliError(f"CHECKPOINT must be an SB3 .zip checkpoint, got {str(args.checkpoint)!r}")
+    if args.checkpoint.suffix not in (".zip", ".json"):
+        raise CliError(f"CHECKPOINT must be an SB3 .zip checkpoint (or a legacy policy .json), got {str(args.checkpoint)!r}")
+    legacy = args.checkpoint.suffix == ".json"
+    if legacy and args.onnx:
+        raise CliError("--onnx: a legacy policy .json is converted as it is; export the checkpoint for an ONNX model")
     output = args.output if args.output is not None else args.checkpoint.with_name("policy")
     if output.is_dir():
         output = output / "policy"
-    if output.suffix in (".json", ".npz", ".onnx"):
-        output = output.with_suffix("")
-    for suffix in (".json", ".npz") + ((".onnx",) if args.onnx else ()):
+    output = output_stem(output)
+    for suffix in (".safetensors",) + ((".onnx",) if args.onnx else ()):
         check_output(output.with_name(output.name + suffix), "--output")
-    written = export_checkpoint(args.checkpoint, output, onnx=args.onnx, trust=args.trust_checkpoint)
-    for path in (written.header, written.weights, written.onnx):
+    if legacy:
+        written = convert_legacy(args.checkpoint, output)
+    else:
+        written = export_checkpoint(args.checkpoint, output, onnx=args.onnx, trust=args.trust_checkpoint)
+    for path in (written.policy, written.onnx):
         if path is not None:
             print(f"wrote {path}")
     return 0

@@ -1,14 +1,14 @@
-"""Turn an SB3 checkpoint of a CA-DQN policy into a portable policy (npz + JSON header,
-optionally ONNX) that :mod:`cadqn_sb3.portable` runs with numpy only.
+"""Turn an SB3 checkpoint of a CA-DQN policy into a portable policy (one ``.safetensors``
+file: the weights and, as its metadata, the header; optionally ONNX beside it) that
+:mod:`cadqn_sb3.portable` runs with numpy only.
 
 The exported policy is checked before anything is written: the numpy runner (and
 onnxruntime, for ONNX) must reproduce the torch network's output on probe inputs.
-Files are written to temporary names and renamed into place, the header last, so an
-interrupted export never leaves a header that points at half-written weights.
+Files are written to temporary names and renamed into place, the policy file last, so an
+interrupted export never leaves a policy that points at a half-written ONNX model.
 """
 
-import io
-import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,7 +18,19 @@ from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
 from cadqn_sb3.export.provenance import provenance
 from cadqn_sb3.files import write_files
 from cadqn_sb3.training.evaluation import load_checkpoint
-from cadqn_sb3.portable.format import FORMAT_NAME, FORMAT_VERSION, INPUT_NODE, sha256_of
+from cadqn_sb3.portable.format import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    INPUT_NODE,
+    MAX_WEIGHTS_BYTES,
+    SUFFIX,
+    LegacyFormatWarning,
+    PolicyFileError,
+    policy_bytes,
+    read_capped,
+    sha256_of,
+)
+from cadqn_sb3.portable.legacy import read_legacy
 from cadqn_sb3.portable.runner import Policy
 
 #: The forward pass of each CA-DQN body (:mod:`cadqn_sb3.policies.networks`) as a layer
@@ -47,10 +59,9 @@ TOLERANCE = 1e-5
 
 @dataclass(frozen=True)
 class ExportedPolicy:
-    """The files one export wrote."""
+    """The files one export wrote: the policy and, if asked for, its ONNX model."""
 
-    header: Path
-    weights: Path
+    policy: Path
     onnx: Path | None = None
 
 
@@ -138,12 +149,12 @@ def check_agreement(expected: np.ndarray, got: np.ndarray, what: str) -> None:
 
 
 def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = False, trust: bool = False) -> ExportedPolicy:
-    """Export the CA-DQN checkpoint ``zip_path`` as ``<out>.json`` + ``<out>.npz``
-    (+ ``<out>.onnx`` with ``onnx=True``).
+    """Export the CA-DQN checkpoint ``zip_path`` as ``<out>.safetensors`` (+ ``<out>.onnx``
+    with ``onnx=True``).
 
     :param zip_path: an SB3 ``.zip`` checkpoint of a CA-DQN policy.
-    :param out_path: the output path without suffix (a ``.json``/``.npz``/``.onnx``
-        suffix is dropped); missing folders are created.
+    :param out_path: the output path without suffix (a ``.safetensors``/``.onnx`` suffix, or
+        the legacy ``.json``/``.npz``, is dropped); missing folders are created.
     :param onnx: also write an ONNX model of the network (input ``network_input``,
         output ``q_values``), checked against onnxruntime.
     :param trust: load the checkpoint with SB3's full loader, which unpickles (runs code
@@ -151,18 +162,12 @@ def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = F
     :raises ValueError: one line, if the checkpoint is not a CA-DQN policy or an exported
         file would not reproduce it.
     """
-    zip_path, out = Path(zip_path), Path(out_path)
-    if out.suffix in (".json", ".npz", ".onnx"):
-        out = out.with_suffix("")
-    header, arrays, body = build_policy(zip_path, trust=trust)
-    npz_path, header_path = out.with_name(out.name + ".npz"), out.with_name(out.name + ".json")
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
-    files = {npz_path: buffer.getvalue()}
-    header["weights"] = {"file": npz_path.name, "sha256": sha256_of(files[npz_path])}
+    out = output_stem(Path(out_path))
+    header, arrays, body = build_policy(Path(zip_path), trust=trust)
     probe = probe_inputs(header["input_size"])
     expected = torch_output(body, probe)
     check_agreement(expected, Policy(header, arrays).q_values(probe), "the numpy policy")
+    files = {}
     onnx_path = None
     if onnx:
         from cadqn_sb3.export.onnx_export import INPUT_NAME, OUTPUT_NAME, onnx_model, run_onnx
@@ -176,7 +181,40 @@ def export_checkpoint(zip_path: str | Path, out_path: str | Path, onnx: bool = F
             "input": INPUT_NAME,
             "output": OUTPUT_NAME,
         }
-    files[header_path] = (json.dumps(header, indent=2, default=str) + "\n").encode()
+    policy_path = out.with_name(out.name + SUFFIX)
+    files[policy_path] = policy_bytes(header, arrays)
     write_files(files)
-    return ExportedPolicy(header=header_path, weights=npz_path, onnx=onnx_path)
+    return ExportedPolicy(policy=policy_path, onnx=onnx_path)
 
+
+def convert_legacy(json_path: str | Path, out_path: str | Path) -> ExportedPolicy:
+    """Rewrite the legacy ``.json`` + ``.npz`` policy ``json_path`` as ``<out>.safetensors``:
+    the same header (format version 2, without the ``weights`` entry) and the same arrays,
+    bit for bit. An ONNX model it names is copied beside the output if that is elsewhere.
+
+    :raises PolicyFileError: if the legacy policy does not load.
+    """
+    json_path, out = Path(json_path), output_stem(Path(out_path))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LegacyFormatWarning)  # converting is what the warning asks for
+            header, arrays = read_legacy(json_path)
+        Policy(header, arrays)  # every check a load makes
+    except PolicyFileError as err:
+        raise PolicyFileError(f"{json_path}: {err}") from None
+    header = {k: v for k, v in header.items() if k != "weights"} | {"format_version": FORMAT_VERSION}
+    files, onnx = {}, None
+    if "onnx" in header:
+        onnx = out.parent / header["onnx"]["file"]
+        source = json_path.parent / header["onnx"]["file"]
+        if onnx.resolve() != source.resolve():
+            files[onnx] = read_capped(source, MAX_WEIGHTS_BYTES, "ONNX model")
+    policy_path = out.with_name(out.name + SUFFIX)
+    files[policy_path] = policy_bytes(header, arrays)
+    write_files(files)
+    return ExportedPolicy(policy=policy_path, onnx=onnx)
+
+
+def output_stem(out: Path) -> Path:
+    """``out`` without a policy suffix (``.safetensors``, ``.onnx``, or the legacy ``.json``/``.npz``)."""
+    return out.with_suffix("") if out.suffix in (SUFFIX, ".onnx", ".json", ".npz") else out

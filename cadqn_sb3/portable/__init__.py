@@ -4,13 +4,21 @@ the one registry of shipped policies (:mod:`~cadqn_sb3.portable.shipped`) -- wha
 robot installs. Never imports torch, SB3 or Gymnasium.
 """
 
-from cadqn_sb3.portable.format import FORMAT_NAME, FORMAT_VERSION, PolicyFileError, check_arrays, check_header
+from cadqn_sb3.portable.format import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    LegacyFormatWarning,
+    PolicyFileError,
+    check_arrays,
+    check_header,
+)
 from cadqn_sb3.portable.runner import Policy, load
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED, ShippedPolicy, aliases, load_pretrained
 
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "LegacyFormatWarning",
     "PRETRAINED_DIR",
     "SHIPPED",
     "Policy",

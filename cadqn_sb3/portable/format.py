@@ -1,21 +1,28 @@
 """The exported-policy file format and its checks (numpy only).
 
-An exported policy is two files written by ``cadqn export``:
+An exported policy is one ``POLICY.safetensors`` file written by ``cadqn export``
+(`safetensors <https://huggingface.co/docs/safetensors>`_, read here with its numpy
+loader, no torch):
 
-* ``POLICY.json``, the header: format and version, the game and observation mode, the
-  state/input/action sizes and action names, the network as a list of layers (dense
-  layers with their activation, and ``concat`` nodes for skip connections), the output
-  head, the SHA-256 of the weights file and the training provenance;
-* ``POLICY.npz``, the weights as plain float arrays named ``<layer>.weight``
-  (``(out, in)``) and ``<layer>.bias`` (``(out,)``).
+* its tensors are the weights, plain float arrays named ``<layer>.weight`` (``(out, in)``)
+  and ``<layer>.bias`` (``(out,)``);
+* its metadata entry :data:`METADATA_KEY` is the header, a JSON object: format and version,
+  the game and observation mode, the state/input/action sizes and action names, the
+  network as a list of layers (dense layers with their activation, and ``concat`` nodes
+  for skip connections), the output head, the training provenance and, when an ONNX model
+  was exported beside it, that file's name and SHA-256.
 
-Reading is safe for untrusted files: nothing is unpickled (``allow_pickle=False``) and
-every field, array name, dtype, shape and value is checked against the header, which is
-checked against itself; any defect raises :class:`PolicyFileError` saying what is wrong.
+The format before it (version 1: a ``POLICY.json`` header naming a ``POLICY.npz`` by
+SHA-256) is still read, with a :class:`LegacyFormatWarning`
+(:mod:`~cadqn_sb3.portable.legacy`).
+
+Reading is safe for untrusted files: safetensors holds no code, only a regular file of
+bounded size is read, and every field, array name, dtype, shape and value is checked
+against the header, which is checked against itself; any defect raises
+:class:`PolicyFileError` saying what is wrong, in one line.
 """
 
 import hashlib
-import io
 import json
 import os
 import re
@@ -23,13 +30,19 @@ import stat
 from pathlib import Path
 
 import numpy as np
+import safetensors.numpy
 
 from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
 from cadqn_sb3.core.encoding import CONFLICT_STATE_SIZE, FREE_STATE_SIZE
 from cadqn_sb3.core.observation import OBS_MODES, network_input_size
 
 FORMAT_NAME = "cadqn-policy"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: The ``.json`` + ``.npz`` format, still read (with a warning) for one more release.
+LEGACY_VERSION = 1
+#: The policy file's suffix and the metadata entry that holds its header.
+SUFFIX = ".safetensors"
+METADATA_KEY = "cadqn_policy"
 #: Raw state size of each game.
 STATE_SIZES = {"conflict": CONFLICT_STATE_SIZE, "conflict_free": FREE_STATE_SIZE}
 ACTIVATIONS = ("tanh", "linear")
@@ -41,8 +54,6 @@ MAX_LAYERS = 64
 MAX_WIDTH = 4096
 MAX_HEADER_BYTES = 1 << 20
 MAX_WEIGHTS_BYTES = 256 << 20
-#: Room for a .npy header in a zip member, beyond the array data.
-NPY_HEADER_ALLOWANCE = 4096
 #: Largest value any layer may reach on inputs in [-1, 1] (bounded through the weights,
 #: see :func:`check_output_bound`): far below float32's 3.4e38, so that no Q-value, no
 #: difference of two and no softmax can overflow. Trained networks stay below 1e3.
@@ -59,6 +70,10 @@ _CONCAT_KEYS = {"name", "op", "inputs", "size"}
 
 class PolicyFileError(ValueError):
     """An exported policy file is missing, malformed or inconsistent; the message says how."""
+
+
+class LegacyFormatWarning(FutureWarning):
+    """A policy in the ``.json`` + ``.npz`` format (read until the next release)."""
 
 
 def sha256_of(data: bytes) -> str:
@@ -102,9 +117,10 @@ def check_header(header: object) -> dict[str, tuple[int, ...]]:
         raise PolicyFileError(f"header must be a JSON object, got {type(header).__name__}")
     if _field(header, "format", str) != FORMAT_NAME:
         raise PolicyFileError(f"header format must be {FORMAT_NAME!r}, got {header['format']!r}")
-    if _field(header, "format_version", int) != FORMAT_VERSION:
+    version = _field(header, "format_version", int)
+    if version not in (LEGACY_VERSION, FORMAT_VERSION):
         raise PolicyFileError(
-            f"header format_version {header['format_version']} is not supported (this runner reads {FORMAT_VERSION})"
+            f"header format_version {version} is not supported (this runner reads {FORMAT_VERSION}, and {LEGACY_VERSION} until the next release)"
         )
     game = _choice(header, "game", tuple(STATE_SIZES))
     obs_mode = _choice(header, "obs_mode", OBS_MODES)
@@ -120,8 +136,13 @@ def check_header(header: object) -> dict[str, tuple[int, ...]]:
     _choice(header, "head", HEADS)
     bias = _field(header, "bias", bool)
     _field(header, "provenance", dict)
-    weights = _field(header, "weights", dict)
-    _check_file_ref(weights, "header field 'weights'")
+    if version == LEGACY_VERSION:
+        _check_file_ref(_field(header, "weights", dict), "header field 'weights'")
+    elif "weights" in header:
+        raise PolicyFileError(
+            f"header field 'weights' belongs to format_version {LEGACY_VERSION} (.json + .npz); a format_version "
+            f"{FORMAT_VERSION} policy holds its weights in its {SUFFIX} file"
+        )
     if "onnx" in header:
         _check_file_ref(_field(header, "onnx", dict), "header field 'onnx'")
     return _check_layers(_field(header, "layers", list), header["input_size"], bias)
@@ -180,7 +201,7 @@ def _check_layers(layers: list, input_size: int, bias: bool) -> dict[str, tuple[
 
 def check_arrays(arrays: dict[str, np.ndarray], shapes: dict[str, tuple[int, ...]]) -> None:
     """Check names, dtypes (float32/float64), shapes and finiteness of the weights."""
-    _check_names(arrays, shapes)
+    check_names(arrays, shapes)
     for name, shape in shapes.items():
         array = arrays[name]
         if not isinstance(array, np.ndarray) or array.dtype.kind != "f" or array.dtype.itemsize not in (4, 8):
@@ -218,7 +239,8 @@ def check_output_bound(header: dict, arrays: dict[str, np.ndarray]) -> None:
         bounds[name] = np.minimum(bound, 1.0) if layer["activation"] == "tanh" else bound
 
 
-def _check_names(names, shapes: dict[str, tuple[int, ...]]) -> None:
+def check_names(names, shapes: dict[str, tuple[int, ...]]) -> None:
+    """Refuse ``names`` unless they are exactly the arrays of ``shapes``."""
     missing, extra = sorted(set(shapes) - set(names)), sorted(set(names) - set(shapes))
     if missing or extra:
         raise PolicyFileError(f"weights must be exactly {sorted(shapes)}; missing {missing}, unexpected {extra}")
@@ -244,39 +266,34 @@ def read_capped(path: Path, limit: int, what: str) -> bytes:
     return data
 
 
-def read_header(path: Path) -> object:
-    """Parse the JSON header at ``path`` (:func:`check_header` checks what it holds)."""
-    text = read_capped(path, MAX_HEADER_BYTES, "policy header")
+def parse_header(data: bytes | str, what: str = "policy header") -> object:
+    """The JSON object in ``data`` (:func:`check_header` checks what it holds)."""
     try:
-        header = json.loads(text.decode("utf-8"))
+        return json.loads(data.decode("utf-8") if isinstance(data, bytes) else data)
     except (ValueError, RecursionError) as err:
-        raise PolicyFileError(f"not a JSON policy header: {err}") from None
-    return header
+        raise PolicyFileError(f"not a JSON {what}: {err}") from None
 
 
-def read_weights(data: bytes, shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
-    """The arrays of the ``.npz`` archive ``data``, read with ``allow_pickle=False``; each
-    member's size is bounded by the shape the header gives before it is decompressed."""
+def read_policy_file(path: Path) -> tuple[object, dict[str, np.ndarray]]:
+    """The header (parsed, not yet checked) and the arrays of the ``.safetensors`` policy
+    file ``path``."""
+    data = read_capped(path, MAX_WEIGHTS_BYTES, "policy file")
     try:
-        archive = np.load(io.BytesIO(data), allow_pickle=False)
+        arrays = safetensors.numpy.load(data)
     except Exception as err:  # noqa: BLE001 - untrusted bytes: any parse failure is a bad file
-        raise PolicyFileError(f"weights are not an .npz archive ({type(err).__name__}: {err})") from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise PolicyFileError("weights are a single .npy array, not an .npz archive")
-    with archive:
-        members = archive.zip.namelist()
-        if len(set(members)) != len(members) or not all(m.endswith(".npy") for m in members):
-            raise PolicyFileError(f"weights archive members must be distinct .npy arrays, got {members}")
-        _check_names(archive.files, shapes)
-        arrays = {}
-        for name, shape in shapes.items():
-            limit = 8 * int(np.prod(shape)) + NPY_HEADER_ALLOWANCE
-            if archive.zip.getinfo(f"{name}.npy").file_size > limit:
-                raise PolicyFileError(f"array {name!r} is larger than its header shape {shape} allows")
-            try:
-                arrays[name] = archive[name]
-            except Exception as err:  # noqa: BLE001 - as above
-                raise PolicyFileError(f"array {name!r} cannot be read ({type(err).__name__}: {err})") from None
-            if not isinstance(arrays[name], np.ndarray):  # NpzFile returns a non-.npy member's bytes
-                raise PolicyFileError(f"array {name!r} cannot be read: {name}.npy is not in .npy format")
-    return arrays
+        raise PolicyFileError(f"not a safetensors file ({type(err).__name__}: {err})") from None
+    # safetensors has validated the layout: 8 bytes of header length, then the JSON header
+    size = int.from_bytes(data[:8], "little")
+    metadata = json.loads(data[8 : 8 + size]).get("__metadata__") or {}
+    if METADATA_KEY not in metadata:
+        raise PolicyFileError(f"the safetensors metadata has no {METADATA_KEY!r} entry: not a cadqn-sb3 policy")
+    header = parse_header(metadata[METADATA_KEY])
+    if isinstance(header, dict) and header.get("format_version") == LEGACY_VERSION:
+        raise PolicyFileError(f"a {SUFFIX} policy must have format_version {FORMAT_VERSION}, got {LEGACY_VERSION}")
+    return header, arrays
+
+
+def policy_bytes(header: dict, arrays: dict[str, np.ndarray]) -> bytes:
+    """The ``.safetensors`` file of a policy: ``arrays`` as its tensors, ``header`` as the
+    metadata entry :data:`METADATA_KEY`."""
+    return safetensors.numpy.save(arrays, metadata={METADATA_KEY: json.dumps(header, default=str)})

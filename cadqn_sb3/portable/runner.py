@@ -5,7 +5,7 @@ network from a checked header and weights and evaluates it.
 
 Usage::
 
-    policy = load("policy.json")            # or portable.load_pretrained("conflict_extended")
+    policy = load("policy.safetensors")     # or portable.load_pretrained("conflict_extended")
     action = policy.act(state, mask)        # one robot: an int, never a masked action
     actions = policy.act(states, masks)     # k robots: (k,) ints
 """
@@ -18,16 +18,15 @@ from cadqn_sb3.core.actions import N_ACTIONS
 from cadqn_sb3.core.observation import network_input
 from cadqn_sb3.portable.format import (
     INPUT_NODE,
-    MAX_WEIGHTS_BYTES,
+    SUFFIX,
     PolicyFileError,
     check_arrays,
     check_header,
     check_output_bound,
-    read_capped,
-    read_header,
-    read_weights,
-    sha256_of,
+    read_policy_file,
 )
+from cadqn_sb3.portable.legacy import SUFFIXES as LEGACY_SUFFIXES
+from cadqn_sb3.portable.legacy import read_legacy
 
 #: A float32 scalar, so that masking keeps float32 outputs float32.
 _MINUS_INF = np.float32(-np.inf)
@@ -37,7 +36,7 @@ _NO_ACTION = "every action mask must allow at least one action (STAY is always a
 class Policy:
     """A CA-DQN Q-network evaluated with numpy, built from a checked header and weights.
 
-    :param header: the parsed ``POLICY.json``.
+    :param header: the parsed header (the policy file's metadata).
     :param arrays: the weights, ``<layer>.weight`` and ``<layer>.bias`` per dense layer.
     :raises PolicyFileError: if the header or the arrays are not a valid policy.
     """
@@ -150,23 +149,20 @@ def _native(array: np.ndarray) -> np.ndarray:
 
 
 def load(path: str | Path) -> Policy:
-    """Load an exported policy: ``path`` is its ``.json`` header or the ``.npz`` beside it.
+    """Load an exported policy: ``path`` is its ``.safetensors`` file (or, until the next
+    release, the ``.json`` header of the legacy format or the ``.npz`` beside it, with a
+    :class:`~cadqn_sb3.portable.format.LegacyFormatWarning`).
 
     :raises PolicyFileError: if a file is missing, malformed, altered or inconsistent.
     """
     path = Path(path)
-    if path.suffix not in (".json", ".npz"):
-        raise PolicyFileError(f"{path}: expected an exported policy's .json header (or its .npz), got {path.suffix!r}")
-    header_path = path.with_suffix(".json")
     try:
-        header = read_header(header_path)
-        shapes = check_header(header)
-        weights_path = header_path.parent / header["weights"]["file"]
-        if path.suffix == ".npz" and weights_path.name != path.name:
-            raise PolicyFileError(f"header names the weights {weights_path.name!r}, not {path.name!r}")
-        data = read_capped(weights_path, MAX_WEIGHTS_BYTES, "weights file")
-        if sha256_of(data) != header["weights"]["sha256"]:
-            raise PolicyFileError(f"{weights_path.name} does not match the SHA-256 in the header (altered or swapped)")
-        return Policy(header, read_weights(data, shapes))
+        if path.suffix == SUFFIX:
+            header, arrays = read_policy_file(path)
+        elif path.suffix in LEGACY_SUFFIXES:
+            header, arrays = read_legacy(path)
+        else:
+            raise PolicyFileError(f"expected an exported policy's {SUFFIX} file (or a legacy .json header), got {path.suffix!r}")
+        return Policy(header, arrays)
     except PolicyFileError as err:
-        raise PolicyFileError(f"{header_path}: {err}") from None
+        raise PolicyFileError(f"{path}: {err}") from None

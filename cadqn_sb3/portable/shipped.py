@@ -1,7 +1,7 @@
 """The one registry of the policies that ship inside the package, and how to load them.
 
-Each shipped policy lives in ``cadqn_sb3/pretrained/<name>/`` (``policy.json`` +
-``policy.npz``, beside the checkpoint and the reports it was made from). The registry
+Each shipped policy lives in ``cadqn_sb3/pretrained/<name>/`` (``policy.safetensors``,
+beside the checkpoint and the reports it was made from). The registry
 says what each is (game, observation mode), the short name a user gives on the command
 line (``--conflict-policy paper|extended``, ``--free-policy default``) and the
 curriculum stages it was trained in (``cadqn_sb3.training.pretrained`` packages them).
@@ -66,7 +66,7 @@ def aliases(game: str) -> dict[str, str]:
 
 
 def load_pretrained(name: str) -> Policy:
-    """A policy shipped in ``cadqn_sb3/pretrained/<name>/policy.json``.
+    """A policy shipped in ``cadqn_sb3/pretrained/<name>/policy.safetensors``.
 
     :param name: a key of :data:`SHIPPED`.
     :raises ValueError: for an unknown name; :class:`PolicyFileError` if it is missing or
@@ -74,7 +74,7 @@ def load_pretrained(name: str) -> Policy:
     """
     if name not in SHIPPED:
         raise ValueError(f"unknown pretrained policy {name!r}; valid names: {sorted(SHIPPED)}")
-    path = PRETRAINED_DIR / name / "policy.json"
+    path = PRETRAINED_DIR / name / "policy.safetensors"
     if not path.exists():
         raise PolicyFileError(
             f"pretrained policy {name!r} is not installed ({path} is missing); "
