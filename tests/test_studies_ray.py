@@ -1,9 +1,13 @@
-"""Studies on Ray (``--executor ray``): a local Ray instance (``num_cpus=2``, as on a
-cluster of one machine) gives the local pool's CSV byte for byte, resumes the same way,
-and the real command runs."""
+"""Studies on Ray (``--executor ray``, Ray's drop-in pool): a local Ray instance
+(``num_cpus=2``, as on a cluster of one machine) gives the local pool's CSV byte for byte,
+resumes the same way, and the real command runs; a bad address fails fast in one line, and
+the workers end with a killed driver."""
 
 import os
+import signal
 import subprocess
+import time
+from pathlib import Path
 
 import pytest
 from test_studies_doubles import TESTS, study_command
@@ -65,3 +69,61 @@ def test_the_real_command_runs_on_ray_and_refuses_a_bad_address(tmp_path):
     bad = subprocess.run(study_command("mrt_share", "--runs", "1", "--address", "auto", "--out", str(tmp_path / "t")),
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.strip() == "cadqn study: error: --address: only with --executor ray"
+
+
+def test_a_cluster_address_where_nothing_listens_fails_fast_in_one_line(tmp_path):
+    start = time.monotonic()
+    bad = subprocess.run(study_command("mrt_share", "--runs", "1", "--executor", "ray", "--address", "127.0.0.1:1",
+                                       "--out", str(tmp_path / "t")), capture_output=True, text=True, timeout=120)
+    assert time.monotonic() - start < 30
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert "--address: no Ray cluster answers at '127.0.0.1:1'" in bad.stderr
+    assert not (tmp_path / "t").exists()  # refused before any file is written
+
+
+def test_an_address_where_something_else_listens_fails_within_the_timeout(tmp_path):
+    import socket
+
+    from cadqn_sb3.studies.ray_pool import check_reachable
+
+    with socket.create_server(("127.0.0.1", 0)) as server:  # accepts, says nothing
+        start = time.monotonic()
+        with pytest.raises(ValueError, match="accepts connections but does not speak gRPC"):
+            check_reachable(f"127.0.0.1:{server.getsockname()[1]}", timeout=2.0)
+        assert time.monotonic() - start < 10
+
+
+def session_processes(sid: int) -> list[str]:
+    """Command lines of the processes in session ``sid`` (Linux ``/proc``), but its leader."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit() and int(entry) != sid:
+            try:
+                if os.getsid(int(entry)) == sid:
+                    found.append(Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ").decode().strip())
+            except OSError:  # gone meanwhile
+                pass
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_ray_workers_end_with_a_driver_killed_by_sigkill(tmp_path):
+    """The pool's actors, the raylet and the GCS of a local Ray end within seconds; Ray's
+    two per-node agents first try to report the raylet's death and end within 150 s."""
+    args = ["mrt_share", "--runs", "8", "--time-limit", "200", "--executor", "ray", "--workers", "2", "--no-progress",
+            "--out", str(tmp_path)]
+    proc = subprocess.Popen(study_command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not any("PoolActor" in c for c in session_processes(proc.pid)):
+        time.sleep(0.5)
+    assert any("PoolActor" in c for c in session_processes(proc.pid)), "the study's Ray workers never started"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    time.sleep(20)
+    left = session_processes(proc.pid)
+    assert all(c.startswith(("ray::DashboardAgent", "ray::RuntimeEnvAgent")) for c in left), left
+    deadline = time.monotonic() + 150
+    while time.monotonic() < deadline and session_processes(proc.pid):
+        time.sleep(2)
+    assert session_processes(proc.pid) == []

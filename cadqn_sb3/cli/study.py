@@ -139,6 +139,10 @@ def run(args: argparse.Namespace) -> int:
     runs = args.runs or study.default_runs
     if args.address is not None and args.executor != "ray":
         raise CliError("--address: only with --executor ray")
+    if args.address is not None:
+        from cadqn_sb3.studies.ray_pool import check_reachable
+
+        check_reachable(args.address)  # before any file is written
     output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress,
                        executor=args.executor, address=args.address)
     print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")

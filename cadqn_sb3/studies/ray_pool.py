@@ -8,9 +8,10 @@ to the runner, which stores them exactly as for the local pool, so the table, re
 an interruption and the exported CSV are the same (a row depends only on its task, never
 on where it ran). Ray is an optional dependency (``pip install 'cadqn-sb3[cluster]'``).
 
-Bounded waits: a ``HOST:PORT`` address is tried with a plain TCP connection of at most
-:data:`CONNECT_TIMEOUT_S` seconds before Ray is asked to connect, so an address where no
-cluster listens fails in one line instead of Ray's minutes of retries. A local Ray started
+Bounded waits: before Ray is asked to connect to a ``HOST:PORT`` address, a TCP connection
+and then a gRPC channel (what Ray's head and its client server speak) must come up within
+:data:`CONNECT_TIMEOUT_S` seconds each, so an address where no cluster listens (or
+something else does) fails in one line instead of Ray's minutes of retries. A local Ray started
 here shares the study's fate: Ray's own reaper ends its processes when the study exits,
 however it exits (``kill -9`` included).
 """
@@ -42,8 +43,9 @@ def _host_port(address: str) -> tuple[str, int] | None:
 
 
 def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
-    """``ValueError`` in one line unless something accepts a TCP connection at the
-    ``HOST:PORT`` of ``address`` within ``timeout`` seconds (``auto`` is left to Ray)."""
+    """``ValueError`` in one line unless a TCP connection and then a gRPC channel to the
+    ``HOST:PORT`` of ``address`` come up within ``timeout`` seconds each (``auto`` is left
+    to Ray, which answers at once when no local cluster runs)."""
     target = _host_port(address)
     if target is None:
         return
@@ -51,6 +53,16 @@ def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
         socket.create_connection(target, timeout=timeout).close()
     except OSError as err:
         raise ValueError(f"--address: no Ray cluster answers at {address!r} ({err.strerror or err}; waited at most {timeout:g} s)") from None
+    import grpc  # a dependency of Ray
+
+    channel = grpc.insecure_channel(f"{target[0]}:{target[1]}")
+    try:
+        grpc.channel_ready_future(channel).result(timeout=timeout)
+    except grpc.FutureTimeoutError:
+        raise ValueError(f"--address: {address!r} accepts connections but does not speak gRPC as a Ray cluster does "
+                         f"(no answer in {timeout:g} s); is it the Ray head's port (default 6379) or its client port (10001)?") from None
+    finally:
+        channel.close()
 
 
 class RayPool:
