@@ -13,6 +13,7 @@ from cadqn_sb3.core import Action
 from cadqn_sb3.envs.conflict_board import optimal_joint_action
 from cadqn_sb3.policies import ConflictFreePolicy, ConflictPolicy
 from cadqn_sb3.training import (
+    SB3_TAGS,
     TAGS,
     EpisodeMetricsCallback,
     LiveNetworkTeammates,
@@ -96,9 +97,11 @@ def test_metrics_callback_writes_the_documented_tags(tmp_path):
     acc = EventAccumulator(str(run))
     acc.Reload()
     scalars = set(acc.Tags()["scalars"])
-    assert set(TAGS.values()) <= scalars
+    assert set(TAGS.values()) | set(SB3_TAGS.values()) <= scalars  # ours beside SB3's own
+    assert {t for t in scalars if t.startswith("cadqn/")} == {"cadqn/collision_rate_100"}  # nothing SB3 logs already
     rates = [e.value for e in acc.Scalars(TAGS["collision_rate"])]
     assert all(0.0 <= r <= 1.0 for r in rates)
+    assert [e.step for e in acc.Scalars(TAGS["collision_rate"])] == [e.step for e in acc.Scalars(SB3_TAGS["success_rate"])]
 
 
 def test_metrics_callback_counts_outcomes():
@@ -113,10 +116,7 @@ def test_metrics_callback_counts_outcomes():
     for r, l, success, collision in [(0.9, 1, True, False), (-1.0, 2, False, True), (-0.5, 5, False, False), (0.8, 2, True, False)]:
         cb.locals = {"dones": [True], "infos": [{"episode": {"r": r, "l": l}, "is_success": success, "collision": collision}]}
         cb._on_step()
-    assert records[TAGS["mean_return"]] == pytest.approx((-1.0 - 0.5 + 0.8) / 3)
-    assert records[TAGS["success_rate"]] == pytest.approx(1 / 3)
-    assert records[TAGS["collision_rate"]] == pytest.approx(1 / 3)
-    assert records[TAGS["episode_length"]] == pytest.approx(3)
+    assert records == {TAGS["collision_rate"]: pytest.approx(1 / 3)}  # the last 3 episodes: one collision
 
 
 def test_evaluation_of_always_stay_is_collision_free_and_never_solves():

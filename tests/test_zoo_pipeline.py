@@ -9,7 +9,7 @@ import pytest
 import yaml
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cadqn_sb3.training import TAGS
+from cadqn_sb3.training import SB3_TAGS, TAGS
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = str(ROOT / "zoo_configs" / "dqn.yml")
@@ -65,7 +65,7 @@ def test_zoo_train_logs_the_documented_tensorboard_tags(curriculum):
     events = sorted((curriculum / "tb" / ENV).glob("DQN_*"))[0]
     acc = EventAccumulator(str(events))
     acc.Reload()
-    assert set(TAGS.values()) <= set(acc.Tags()["scalars"])
+    assert set(TAGS.values()) | set(SB3_TAGS.values()) <= set(acc.Tags()["scalars"])
 
 
 def test_zoo_continues_a_stage_with_minus_i(curriculum):

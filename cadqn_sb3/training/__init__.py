@@ -8,6 +8,7 @@ import importlib
 
 _EXPORTS = {
     "TAGS": "cadqn_sb3.training.metrics",
+    "SB3_TAGS": "cadqn_sb3.training.metrics",
     "EpisodeMetricsCallback": "cadqn_sb3.training.metrics",
     "MaskedDictReplayBuffer": "cadqn_sb3.training.replay_buffer",
     "relabel_forbidden": "cadqn_sb3.training.replay_buffer",

@@ -1,7 +1,5 @@
 """The paper's convergence curve (mean return over the last 100 episodes) from rl-zoo runs."""
 
-import csv
-import json
 from pathlib import Path
 
 import numpy as np
@@ -9,28 +7,16 @@ import numpy as np
 from cadqn_sb3.files import atomic_path
 
 
-def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Episode returns, lengths and end times (s since the epoch) from an SB3
-    ``*.monitor.csv`` file."""
-    with open(path) as f:
-        t_start = float(json.loads(f.readline().removeprefix("#"))["t_start"])
-        rows = list(csv.DictReader(f))
-    return (
-        np.array([float(r["r"]) for r in rows]),
-        np.array([int(r["l"]) for r in rows]),
-        t_start + np.array([float(r["t"]) for r in rows]),
-    )
-
-
 def read_run(run: Path) -> tuple[np.ndarray, np.ndarray]:
     """Episode returns and lengths of an rl-zoo run, in the order the episodes ended over
-    all its training envs (one ``<rank>.monitor.csv`` per env with ``n_envs`` > 1)."""
-    files = sorted(Path(run).glob("*.monitor.csv"))
-    if not files:
-        raise FileNotFoundError(f"no monitor CSV in {run}")
-    returns, lengths, ends = (np.concatenate(parts) for parts in zip(*(read_monitor(f) for f in files)))
-    order = np.argsort(ends, kind="stable")
-    return returns[order], lengths[order]
+    all its training envs (SB3's ``load_results`` of its ``<rank>.monitor.csv`` files)."""
+    from stable_baselines3.common.monitor import LoadMonitorResultsError, load_results
+
+    try:
+        episodes = load_results(str(run))
+    except LoadMonitorResultsError:
+        raise FileNotFoundError(f"no monitor CSV in {run}") from None
+    return episodes["r"].to_numpy(dtype=float), episodes["l"].to_numpy(dtype=int)
 
 
 def rolling_mean(values: np.ndarray, window: int = 100) -> np.ndarray:

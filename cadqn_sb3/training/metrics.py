@@ -1,4 +1,11 @@
-"""TensorBoard scalars of the paper's convergence study, over the last 100 episodes."""
+"""The TensorBoard scalar of the paper's convergence study that SB3 does not log itself.
+
+SB3 already logs, over its last ``stats_window_size`` (100) episodes and at every log
+dump, the mean return (``rollout/ep_rew_mean``, the paper's convergence curve), the mean
+episode length (``rollout/ep_len_mean``) and the success rate (``rollout/success_rate``,
+from the envs' ``is_success``): :data:`SB3_TAGS`. This callback adds the one it lacks,
+the collision rate.
+"""
 
 from collections import deque
 
@@ -6,40 +13,25 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 #: The scalars this callback writes (documented in the README).
-TAGS = {
-    "mean_return": "cadqn/mean_return_100",
-    "success_rate": "cadqn/success_rate_100",
-    "collision_rate": "cadqn/collision_rate_100",
-    "episode_length": "cadqn/mean_episode_length_100",
-}
+TAGS = {"collision_rate": "cadqn/collision_rate_100"}
+#: SB3's own scalars of the convergence study, beside them.
+SB3_TAGS = {"mean_return": "rollout/ep_rew_mean", "episode_length": "rollout/ep_len_mean", "success_rate": "rollout/success_rate"}
 
 
 class EpisodeMetricsCallback(BaseCallback):
-    """Logs mean return (the paper's convergence curve), success rate, collision rate and
-    mean episode length over the last ``window`` finished training episodes.
-
-    Reads the ``episode`` entry that SB3's ``Monitor`` adds and the envs' ``is_success``
-    and ``collision`` info keys. List it under ``callback:`` in the zoo YAML.
+    """Logs the collision rate over the last ``window`` finished training episodes (the
+    envs' ``collision`` info key at an episode's end). List it under ``callback:`` in the
+    zoo YAML.
     """
 
     def __init__(self, window: int = 100, verbose: int = 0):
         super().__init__(verbose)
         self.window = window
-        self.returns: deque[float] = deque(maxlen=window)
-        self.lengths: deque[int] = deque(maxlen=window)
-        self.successes: deque[bool] = deque(maxlen=window)
         self.collisions: deque[bool] = deque(maxlen=window)
 
     def _on_step(self) -> bool:
         for done, info in zip(self.locals["dones"], self.locals["infos"]):
-            if not done or "episode" not in info:
-                continue
-            self.returns.append(float(info["episode"]["r"]))
-            self.lengths.append(int(info["episode"]["l"]))
-            self.successes.append(bool(info.get("is_success", False)))
-            self.collisions.append(bool(info.get("collision", False)))
-            self.logger.record(TAGS["mean_return"], float(np.mean(self.returns)))
-            self.logger.record(TAGS["success_rate"], float(np.mean(self.successes)))
-            self.logger.record(TAGS["collision_rate"], float(np.mean(self.collisions)))
-            self.logger.record(TAGS["episode_length"], float(np.mean(self.lengths)))
+            if done and "episode" in info:
+                self.collisions.append(bool(info.get("collision", False)))
+                self.logger.record(TAGS["collision_rate"], float(np.mean(self.collisions)))
         return True
