@@ -4,6 +4,7 @@ The policies here are written by hand (header literal, random weights), so these
 need neither torch nor SB3; the helpers are shared with the other runner test files.
 """
 
+import copy
 import hashlib
 import io
 import json
@@ -120,6 +121,52 @@ def load_legacy_quietly(path: Path) -> Policy:
         warnings.simplefilter("ignore", LegacyFormatWarning)
         return load(path)
 
+
+# -- hostile headers -----------------------------------------------------------------
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**40), 2**40) | st.floats(allow_nan=True) | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
+    max_leaves=10,
+)
+
+
+def header_paths(header, prefix=()):
+    """Every (path of keys/indices) to a value inside ``header``."""
+    items = header.items() if isinstance(header, dict) else enumerate(header) if isinstance(header, list) else ()
+    for key, value in items:
+        yield prefix + (key,)
+        yield from header_paths(value, prefix + (key,))
+
+
+def with_value(header: dict, path: tuple, value) -> dict:
+    """A copy of ``header`` with the value at ``path`` replaced by ``value``."""
+    out = copy.deepcopy(header)
+    node = out
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return out
+
+
+
+def load_error_with_a_fifo_at(path: Path, fifo: Path) -> str:
+    """The PolicyFileError of ``load(path)`` with a FIFO made at ``fifo`` (a file it reads);
+    fails the test if ``load`` blocks on it."""
+    import os
+    import threading
+
+    if fifo.exists():
+        fifo.unlink()
+    os.mkfifo(fifo)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
+    worker.start()
+    worker.join(10)
+    if worker.is_alive():  # unblock the reader so the test process can end
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("load blocked on a FIFO")
+    return str(result["err"].value)
 
 def reference_q(game: str, arrays: dict, x: np.ndarray, bias: bool = True) -> np.ndarray:
     """The paper's networks written out by hand, float64: the runner's oracle."""

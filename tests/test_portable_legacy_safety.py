@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_portable import legacy_header, make_policy, npz_bytes
+from test_portable import header_paths, json_values, legacy_header, load_error_with_a_fifo_at, make_policy, npz_bytes, with_value
 from test_portable import write_legacy_policy as write_policy
 
 from cadqn_sb3.portable import PolicyFileError, load
@@ -30,11 +30,6 @@ HEADER, ARRAYS = make_policy("conflict", "extended", seed=0)
 HEADER = legacy_header(HEADER)
 NPZ = npz_bytes(ARRAYS)
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-(2**40), 2**40) | st.floats(allow_nan=True) | st.text(max_size=20),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
-    max_leaves=10,
-)
 
 
 def load_written(header: dict, weights: bytes | dict, fix_hash: bool = True):
@@ -216,24 +211,11 @@ def test_random_bytes_as_a_header_are_refused(tmp_path_factory, data):
         load(path)
 
 
-def header_paths(header, prefix=()):
-    """Every (path of keys/indices) to a value inside ``header``."""
-    items = header.items() if isinstance(header, dict) else enumerate(header) if isinstance(header, list) else ()
-    for key, value in items:
-        yield prefix + (key,)
-        yield from header_paths(value, prefix + (key,))
 
 
 PATHS = [p for p in header_paths(HEADER) if p[0] not in ("provenance", "weights")]
 
 
-def with_value(header: dict, path: tuple, value) -> dict:
-    out = copy.deepcopy(header)
-    node = out
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    return out
 
 
 @FUZZ
@@ -344,21 +326,8 @@ def test_policy_file_error_is_a_value_error():
 
 @pytest.mark.parametrize("which", ["json", "npz"])
 def test_a_fifo_in_place_of_a_policy_file_is_refused_at_once(tmp_path, which):
-    import os
-    import threading
-
     path = write_policy(tmp_path, HEADER, NPZ)
-    target = path.with_suffix(f".{which}")
-    target.unlink()
-    os.mkfifo(target)
-    result = {}
-    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
-    worker.start()
-    worker.join(10)
-    if worker.is_alive():  # unblock the reader so the test process can end
-        os.close(os.open(target, os.O_WRONLY | os.O_NONBLOCK))
-        pytest.fail("load blocked on a FIFO")
-    assert "is not a regular file" in str(result["err"].value)
+    assert "is not a regular file" in load_error_with_a_fifo_at(path, path.with_suffix(f".{which}"))
 
 
 @pytest.mark.parametrize("value", [3e38, 1e31, -2e30])

@@ -3,11 +3,8 @@ truncation, random bytes, a header length that lies, no or bad metadata, wrong s
 dtypes, NaN/inf, extra or missing tensors, a header that lies, a FIFO, a file too large —
 is one PolicyFileError saying what is wrong."""
 
-import copy
 import json
-import os
 import struct
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +12,7 @@ import pytest
 import safetensors.numpy
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_portable import make_policy, safetensors_bytes
+from test_portable import header_paths, json_values, load_error_with_a_fifo_at, make_policy, safetensors_bytes, with_value
 
 from cadqn_sb3.portable import PolicyFileError, load
 from cadqn_sb3.portable import format as policy_format
@@ -24,11 +21,6 @@ FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthChe
 HEADER, ARRAYS = make_policy("conflict", "extended", seed=0)
 FILE = safetensors_bytes(HEADER, ARRAYS)
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-(2**40), 2**40) | st.floats(allow_nan=True) | st.text(max_size=20),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
-    max_leaves=10,
-)
 
 
 def load_bytes(tmp_path: Path, data: bytes):
@@ -90,15 +82,7 @@ def test_a_file_larger_than_the_cap_is_refused_before_it_is_parsed(tmp_path, mon
 
 def test_a_fifo_in_place_of_the_file_is_refused_at_once(tmp_path):
     path = tmp_path / "policy.safetensors"
-    os.mkfifo(path)
-    result = {}
-    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
-    worker.start()
-    worker.join(10)
-    if worker.is_alive():  # unblock the reader so the test process can end
-        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
-        pytest.fail("load blocked on a FIFO")
-    assert "is not a regular file" in str(result["err"].value)
+    assert "is not a regular file" in load_error_with_a_fifo_at(path, path)
 
 
 def test_a_missing_file_is_a_policy_file_error(tmp_path):
@@ -124,24 +108,11 @@ def test_missing_or_unreadable_metadata_is_refused(tmp_path, metadata, match):
     expect_error(tmp_path, safetensors.numpy.save(ARRAYS, metadata=metadata), match)
 
 
-def header_paths(header, prefix=()):
-    """Every (path of keys/indices) to a value inside ``header``."""
-    items = header.items() if isinstance(header, dict) else enumerate(header) if isinstance(header, list) else ()
-    for key, value in items:
-        yield prefix + (key,)
-        yield from header_paths(value, prefix + (key,))
 
 
 PATHS = [p for p in header_paths(HEADER) if p[0] != "provenance"]
 
 
-def with_value(header: dict, path: tuple, value) -> dict:
-    out = copy.deepcopy(header)
-    node = out
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    return out
 
 
 @FUZZ

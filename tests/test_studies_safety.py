@@ -97,9 +97,17 @@ def test_a_table_without_its_store_is_refused_in_one_line(tmp_path, reference):
 @pytest.mark.parametrize("content", [b"garbage that is no database" * 10, b"\xff\xfe"], ids=["text", "binary"])
 def test_a_file_that_is_not_a_store_is_refused_in_one_line_naming_it(tmp_path, content):
     (tmp_path / "time_vs_robots.db").write_bytes(content)
-    with pytest.raises(ValueError, match=r"^--out: \S+time_vs_robots.db is not a study store") as err:
+    with pytest.raises(ValueError, match=r"^--out: \S+time_vs_robots.db is not a usable study store") as err:
         run(tmp_path)
     assert "\n" not in str(err.value)
+
+
+def test_a_store_whose_table_was_dropped_is_refused_in_one_line(tmp_path):
+    run(tmp_path)
+    with sqlite3.connect(tmp_path / "time_vs_robots.db") as db:
+        db.execute("DROP TABLE runs")
+    with pytest.raises(ValueError, match=r"time_vs_robots.db is not a usable study store \(no such table: runs\)"):
+        run(tmp_path)
 
 
 def test_a_store_of_another_study_is_refused(tmp_path):

@@ -18,7 +18,8 @@ import hashlib
 import json
 import sqlite3
 import stat
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -68,13 +69,19 @@ class StudyStore:
         except sqlite3.Error as err:
             raise ValueError(f"cannot open the study store {path}: {err}") from None
         try:
-            self._open(study)
-        except sqlite3.Error as err:
-            self._db.close()
-            raise ValueError(f"{path} is not a study store ({err}); move it away or choose another --out") from None
+            with self._errors():
+                self._open(study)
         except ValueError:
             self._db.close()
             raise
+
+    @contextmanager
+    def _errors(self) -> Iterator[None]:
+        """Any SQLite error (not a database, a damaged one, a full disk) as one line naming the file."""
+        try:
+            yield
+        except sqlite3.Error as err:
+            raise ValueError(f"{self.path} is not a usable study store ({err}); move it away or choose another --out") from None
 
     def _open(self, study: str) -> None:
         self._db.execute("PRAGMA synchronous = FULL")
@@ -95,14 +102,16 @@ class StudyStore:
         longer matches its checksum or its key are deleted and reported through ``notice``
         in one line, by setting and run."""
         intact, edited = {}, []
-        for setting, run, text, digest in self._db.execute("SELECT setting, run, row, sha256 FROM runs ORDER BY rowid"):
+        with self._errors():
+            stored = self._db.execute("SELECT setting, run, row, sha256 FROM runs ORDER BY rowid").fetchall()
+        for setting, run, text, digest in stored:
             row = _decode(text) if isinstance(text, str) and checksum(text) == digest else None
             if row is None or row.get("setting") != setting or row.get("run") != run:
                 edited.append((setting, run))
                 continue
             intact[(setting, run)] = row
         if edited:
-            with self._db:  # one transaction, committed or rolled back
+            with self._errors(), self._db:  # one transaction, committed or rolled back
                 self._db.executemany("DELETE FROM runs WHERE setting IS ? AND run IS ?", edited)
             shown = "; ".join(f"{s} run {r}" for s, r in edited[:4]) + (f"; and {len(edited) - 4} more" if len(edited) > 4 else "")
             notice(f"{self.path}: {len(edited)} row(s) changed after they were stored (checksum mismatch), to be run again: {shown}")
@@ -112,7 +121,7 @@ class StudyStore:
         """Store one finished run's row (keys ``setting`` and ``run`` among its columns), in
         its own transaction, on disk when this returns."""
         text = encode_row(row)
-        with self._db:  # one transaction, committed or rolled back
+        with self._errors(), self._db:  # one transaction, committed or rolled back
             self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)", (row["setting"], row["run"], text, checksum(text)))
 
     def close(self) -> None:
