@@ -91,8 +91,9 @@ class RayPool:
 
 
 def ray_pool(workers: int, initializer: Callable, initargs: tuple, address: str | None) -> RayPool:
-    """A Ray pool of ``workers`` actors, each set up by ``initializer(*initargs)``, on the
-    cluster at ``address`` or (``None``) on a local Ray with ``workers`` CPUs.
+    """A Ray pool of ``workers`` actors (at most the cluster's CPUs), each set up by
+    ``initializer(*initargs)``, on the cluster at ``address`` or (``None``) on a local Ray
+    with ``workers`` CPUs.
 
     :raises ValueError: one line, if Ray is missing or the cluster cannot be reached.
     """
@@ -109,7 +110,9 @@ def ray_pool(workers: int, initializer: Callable, initargs: tuple, address: str 
     from ray.util.multiprocessing import Pool
 
     try:
-        return RayPool(Pool(processes=workers, initializer=initializer, initargs=initargs), started_here)
+        cpus = int(ray.cluster_resources().get("CPU", 0))
+        processes = min(workers, cpus) if cpus else workers  # a cluster smaller than --workers runs on all it has
+        return RayPool(Pool(processes=processes, initializer=initializer, initargs=initargs), started_here)
     except BaseException:
         if started_here:
             ray.shutdown()

@@ -242,8 +242,7 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress)
     try:
         for row in results:
-            store.add(row)
-            rows[row["setting"], row["run"]] = row
+            rows[row["setting"], row["run"]] = store.add(row)
             written += 1
             bar.update()
             if on_row is not None:

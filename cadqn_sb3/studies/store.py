@@ -117,12 +117,14 @@ class StudyStore:
             notice(f"{self.path}: {len(edited)} row(s) changed after they were stored (checksum mismatch), to be run again: {shown}")
         return intact
 
-    def add(self, row: dict[str, Any]) -> None:
+    def add(self, row: dict[str, Any]) -> dict[str, Any]:
         """Store one finished run's row (keys ``setting`` and ``run`` among its columns), in
-        its own transaction, on disk when this returns."""
+        its own transaction, on disk when this returns; returns the row as stored (what
+        :meth:`rows` gives back on resume, so an export never depends on which it was)."""
         text = encode_row(row)
         with self._errors(), self._db:  # one transaction, committed or rolled back
             self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)", (row["setting"], row["run"], text, checksum(text)))
+        return json.loads(text)
 
     def close(self) -> None:
         """Close the database."""
