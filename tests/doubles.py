@@ -1,9 +1,11 @@
 """Stand-ins the tests share: a greedy policy in place of the exported DQN policies (not a
-shipped default), and the command line that runs ``cadqn study`` with it in a fresh process.
+shipped default), the command line that runs ``cadqn study`` with it in a fresh process, and a
+look into a study's store.
 
 The study doubles are top-level functions so that spawned study workers can unpickle them.
 """
 
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -98,3 +100,12 @@ def study_command(*args: str, double: bool = True) -> list[str]:
 def cadqn_study(*args: str, double: bool = True, timeout: float = 120) -> subprocess.CompletedProcess:
     """Run ``cadqn study ARGS`` to the end."""
     return subprocess.run(study_command(*args, double=double), capture_output=True, text=True, timeout=timeout)
+
+
+def stored_rows(folder: Path, study: str = "time_vs_robots") -> int:
+    """Rows in the store of ``study`` in ``folder``, read-only (0 while there is none)."""
+    try:
+        with sqlite3.connect(f"file:{folder / (study + '.db')}?mode=ro", uri=True, timeout=5) as db:
+            return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet, or its tables not yet
+        return 0

@@ -1,20 +1,27 @@
 """Small artefacts the tests share, made on the spot: an untrained SB3 checkpoint, a
-hand-written portable policy and its files, a tiny study (in process, or as ``cadqn study``
+hand-written portable policy and its files (safetensors, and the legacy .json + .npz),
+hostile policy headers, a tiny study (in process, or as ``cadqn study``
 arguments) run with the greedy double, and the wheel of this source tree."""
 
+import copy
 import hashlib
 import io
 import json
 import shutil
 import subprocess
 import sys
+import warnings
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
 import numpy as np
+import pytest
+import safetensors.numpy
+from hypothesis import strategies as st
 
 import cadqn_sb3
+from cadqn_sb3.portable import LegacyFormatWarning, Policy, PolicyFileError, load
 from cadqn_sb3.studies.catalog import STUDIES
 from cadqn_sb3.studies.runner import run_study
 from doubles import double_pair
@@ -52,11 +59,7 @@ def layers_for(game: str, input_size: int) -> list[dict]:
     """The layer list of the paper's networks, as ``cadqn export`` writes it."""
     if game == "conflict_free":
         w1, w2 = WIDTHS[game]
-        return [
-            dense("layer1", "input", input_size, w1),
-            dense("layer2", "layer1", w1, w2),
-            dense("output", "layer2", w2, 5, "linear"),
-        ]
+        return [dense("layer1", "input", input_size, w1), dense("layer2", "layer1", w1, w2), dense("output", "layer2", w2, 5, "linear")]
     w1, w2, w3, w5 = WIDTHS[game]
     return [
         dense("layer1", "input", input_size, w1),
@@ -69,12 +72,12 @@ def layers_for(game: str, input_size: int) -> list[dict]:
 
 
 def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = "linear", bias: bool = True, seed: int = 0):
-    """``(header, arrays)`` of a small random policy (header without the weights hash)."""
+    """``(header, arrays)`` of a small random policy."""
     state_size = 12 if game == "conflict" else 2
     input_size = state_size + (5 if obs_mode == "extended" else 0)
     header = {
         "format": "cadqn-policy",
-        "format_version": 1,
+        "format_version": 2,
         "game": game,
         "obs_mode": obs_mode,
         "state_size": state_size,
@@ -85,18 +88,38 @@ def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = 
         "head": head,
         "bias": bias,
         "provenance": {"made_by": "tests"},
-        "weights": {"file": "policy.npz", "sha256": "0" * 64},
     }
     rng = np.random.default_rng(seed)
     arrays = {}
     for layer in header["layers"]:
         if layer["op"] == "dense":
-            arrays[f"{layer['name']}.weight"] = rng.normal(size=(layer["out_features"], layer["in_features"])).astype(
-                np.float32
-            )
+            arrays[f"{layer['name']}.weight"] = rng.normal(size=(layer["out_features"], layer["in_features"])).astype(np.float32)
             if bias:
                 arrays[f"{layer['name']}.bias"] = rng.normal(size=layer["out_features"]).astype(np.float32)
     return header, arrays
+
+
+def safetensors_bytes(header: object, arrays: dict) -> bytes:
+    """A ``.safetensors`` file of ``arrays`` with ``header`` (JSON-encoded) as its policy metadata."""
+    return safetensors.numpy.save(arrays, metadata={"cadqn_policy": json.dumps(header)})
+
+
+def write_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy") -> Path:
+    """Write ``folder/name.safetensors``: ``weights`` (the file's bytes, or arrays to store
+    with ``header`` as the metadata). Returns its path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.safetensors"
+    path.write_bytes(safetensors_bytes(header, weights) if isinstance(weights, dict) else weights)
+    return path
+
+
+# -- the legacy .json + .npz format --------------------------------------------------
+
+
+def legacy_header(header: dict) -> dict:
+    """``header`` as the legacy format has it: version 1, naming its ``.npz`` (hash fixed by
+    :func:`write_legacy_policy`)."""
+    return {**header, "format_version": 1, "weights": {"file": "policy.npz", "sha256": "0" * 64}}
 
 
 def npz_bytes(arrays: dict) -> bytes:
@@ -105,20 +128,71 @@ def npz_bytes(arrays: dict) -> bytes:
     return buffer.getvalue()
 
 
-def write_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True) -> Path:
+def write_legacy_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True) -> Path:
     """Write ``header`` and ``weights`` (an ``.npz``'s bytes or arrays) as ``folder/name.*``;
     with ``fix_hash`` the header gets the weights' true SHA-256. Returns the header path."""
     folder.mkdir(parents=True, exist_ok=True)
     data = npz_bytes(weights) if isinstance(weights, dict) else weights
     (folder / f"{name}.npz").write_bytes(data)
     if fix_hash and isinstance(header.get("weights"), dict):
-        header = {
-            **header,
-            "weights": {**header["weights"], "file": f"{name}.npz", "sha256": hashlib.sha256(data).hexdigest()},
-        }
+        header = {**header, "weights": {**header["weights"], "file": f"{name}.npz", "sha256": hashlib.sha256(data).hexdigest()}}
     path = folder / f"{name}.json"
     path.write_text(json.dumps(header))
     return path
+
+
+def load_legacy_quietly(path: Path) -> Policy:
+    """``load`` of a legacy policy, its deprecation warning silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LegacyFormatWarning)
+        return load(path)
+
+
+# -- hostile headers -----------------------------------------------------------------
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**40), 2**40) | st.floats(allow_nan=True) | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
+    max_leaves=10,
+)
+
+
+def header_paths(header, prefix=()):
+    """Every (path of keys/indices) to a value inside ``header``."""
+    items = header.items() if isinstance(header, dict) else enumerate(header) if isinstance(header, list) else ()
+    for key, value in items:
+        yield prefix + (key,)
+        yield from header_paths(value, prefix + (key,))
+
+
+def with_value(header: dict, path: tuple, value) -> dict:
+    """A copy of ``header`` with the value at ``path`` replaced by ``value``."""
+    out = copy.deepcopy(header)
+    node = out
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return out
+
+
+
+def load_error_with_a_fifo_at(path: Path, fifo: Path) -> str:
+    """The PolicyFileError of ``load(path)`` with a FIFO made at ``fifo`` (a file it reads);
+    fails the test if ``load`` blocks on it."""
+    import os
+    import threading
+
+    if fifo.exists():
+        fifo.unlink()
+    os.mkfifo(fifo)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
+    worker.start()
+    worker.join(10)
+    if worker.is_alive():  # unblock the reader so the test process can end
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("load blocked on a FIFO")
+    return str(result["err"].value)
 
 
 #: The study runner's policy loader, with the greedy double in place of the shipped policies.

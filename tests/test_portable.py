@@ -4,17 +4,20 @@ The policies here are written by hand (header literal, random weights), so these
 need neither torch nor SB3; the helpers that write them are in ``tests/factories.py``.
 """
 
+import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+import safetensors.numpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cadqn_sb3.core import ACTION_NAMES, Action
 from cadqn_sb3.core.observation import network_input
-from cadqn_sb3.portable import Policy, PolicyFileError, load, load_pretrained, shipped
-from factories import make_policy, write_policy
+from cadqn_sb3.portable import LegacyFormatWarning, Policy, PolicyFileError, load, load_pretrained, shipped
+from factories import legacy_header, load_legacy_quietly, make_policy, write_legacy_policy, write_policy
 
 
 def reference_q(game: str, arrays: dict, x: np.ndarray, bias: bool = True) -> np.ndarray:
@@ -67,11 +70,14 @@ def test_loaded_policy_reports_its_header(policy_dir):
     assert policy.header["provenance"] == {"made_by": "tests"}
 
 
-def test_the_npz_beside_the_header_loads_the_same_policy(policy_dir):
+def test_a_legacy_policy_loads_the_same_network_with_a_deprecation_warning(policy_dir):
     header, arrays = make_policy("conflict_free", "paper")
-    path = write_policy(policy_dir / "by-npz", header, arrays)
+    path = write_legacy_policy(policy_dir / "legacy", legacy_header(header), arrays)
     x = np.array([[1.0, -1.0], [0.0, 1.0]], dtype=np.float32)
-    np.testing.assert_array_equal(load(path.with_suffix(".npz")).q_values(x), load(path).q_values(x))
+    with pytest.warns(LegacyFormatWarning, match=r"policy.json: the .json \+ .npz policy format is deprecated .*cadqn export"):
+        old = load(path)
+    np.testing.assert_array_equal(old.q_values(x), load(write_policy(policy_dir / "new", header, arrays)).q_values(x))
+    np.testing.assert_array_equal(load_legacy_quietly(path.with_suffix(".npz")).q_values(x), old.q_values(x))
 
 
 @pytest.mark.parametrize("game, obs_mode", GAMES)
@@ -102,7 +108,7 @@ def test_one_state_gives_an_int_equal_to_its_batch_row():
     policy = Policy(header, arrays)
     states, masks = random_inputs(np.random.default_rng(5), 20, 12)
     batch = policy.act(states, masks)
-    singles = [policy.act(s, m) for s, m in zip(states, masks, strict=True)]
+    singles = [policy.act(s, m) for s, m in zip(states, masks)]
     assert all(type(a) is int for a in singles)
     assert singles == batch.tolist()
 
@@ -186,9 +192,7 @@ def test_float64_weights_are_accepted():
 
 
 def test_load_pretrained_names_the_valid_names_for_an_unknown_one():
-    with pytest.raises(
-        ValueError, match=r"unknown pretrained policy 'conflict'.*conflict_extended.*conflict_free.*conflict_paper"
-    ):
+    with pytest.raises(ValueError, match=r"unknown pretrained policy 'conflict'.*conflict_extended.*conflict_free.*conflict_paper"):
         load_pretrained("conflict")
 
 

@@ -1,12 +1,12 @@
-"""The robot-side install (docs/portable.md, "The robot-side install"): numpy and scipy, then the
-cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
+"""The robot-side install (docs/portable.md, "The robot-side install"): numpy, scipy and safetensors,
+then the cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
 loads a shipped policy with the numpy runner, runs a swarm mission, finds the wheel's
 zoo_configs, and its ``cadqn`` command starts: ``--version``, ``--help``, ``mission`` (the
 same summary as the full install) and ``study`` run, and a command that needs torch or
 Gymnasium says so in one line.
 
 The wheel build and venv take a minute on a busy machine (``slow``); the fast check runs
-the same commands on this tree with numpy and scipy alone on ``sys.path`` (``python -S``:
+the same commands on this tree with numpy, scipy and safetensors alone on ``sys.path`` (``python -S``:
 no site-packages)."""
 
 import json
@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import safetensors
+import safetensors
 import scipy
 
 from factories import build_wheel
@@ -55,11 +57,12 @@ print(json.dumps(result.summary(), sort_keys=True, default=str))
 """
 
 
-def link_numpy_and_scipy(folder: Path) -> Path:
-    """``folder`` holding links to this interpreter's numpy and scipy (the packages, their
-    .libs and dist-info): "pip install numpy scipy" without a network."""
+def link_robot_packages(folder: Path) -> Path:
+    """``folder`` holding links to this interpreter's numpy, scipy and safetensors (the
+    packages, their .libs and dist-info): "pip install numpy scipy safetensors" without a
+    network."""
     folder.mkdir()
-    for package in (np, scipy):
+    for package in (np, scipy, safetensors):
         home = Path(package.__file__).parent
         for entry in home.parent.glob(f"{package.__name__}*"):
             if entry.name.split("-")[0].split(".")[0] == package.__name__:
@@ -69,9 +72,9 @@ def link_numpy_and_scipy(folder: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def bare_cadqn(tmp_path_factory) -> list[str]:
-    """The ``cadqn`` command of this tree on an interpreter that sees numpy, scipy and the
-    standard library only (``-I -S``: no site-packages, no PYTHONPATH)."""
-    path = link_numpy_and_scipy(tmp_path_factory.mktemp("bare") / "site")
+    """The ``cadqn`` command of this tree on an interpreter that sees numpy, scipy, safetensors and
+    the standard library only (``-I -S``: no site-packages, no PYTHONPATH)."""
+    path = link_robot_packages(tmp_path_factory.mktemp("bare") / "site")
     (path / "cadqn_sb3").symlink_to(ROOT / "cadqn_sb3")
     start = (f"import sys, runpy; sys.path.insert(0, {str(path)!r}); sys.argv[0] = 'cadqn'; "
              "runpy.run_module('cadqn_sb3.cli', run_name='__main__')")
@@ -104,7 +107,7 @@ def robot_python(wheel, tmp_path_factory) -> Path:
     """A venv with numpy and scipy only (the test's own copies, linked in) and the
     wheel installed with ``--no-deps``."""
     work = tmp_path_factory.mktemp("robot")
-    return venv_with(wheel, work / "venv", link_numpy_and_scipy(work / "numpy_scipy"))
+    return venv_with(wheel, work / "venv", link_robot_packages(work / "numpy_scipy"))
 
 
 def on_robot(python: Path, code: str) -> str:
@@ -144,11 +147,11 @@ def check_the_robot_command(command: list[str], work: Path) -> None:
         "cadqn mission: error: --png needs matplotlib, which is not installed (pip install matplotlib)")
 
 
-def test_the_cadqn_command_starts_and_runs_missions_with_numpy_and_scipy_only(bare_cadqn, tmp_path):
+def test_the_cadqn_command_starts_and_runs_missions_with_numpy_scipy_and_safetensors_only(bare_cadqn, tmp_path):
     check_the_robot_command(bare_cadqn, tmp_path)
 
 
-def test_a_study_runs_with_numpy_and_scipy_only_and_says_it_draws_no_figure(bare_cadqn, tmp_path):
+def test_a_study_runs_with_numpy_scipy_and_safetensors_only_and_says_it_draws_no_figure(bare_cadqn, tmp_path):
     done = cadqn(bare_cadqn, "study", "mrt_share", "--runs", "1", "--workers", "1", "--targets", "3", "--time-limit", "60",
                  "--out", "s", cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -162,7 +165,7 @@ def test_the_wheels_cadqn_command_on_the_robot(robot_python, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_robot_with_numpy_and_scipy_only_runs_a_shipped_policy(robot_python):
+def test_a_robot_with_numpy_scipy_and_safetensors_only_runs_a_shipped_policy(robot_python):
     from cadqn_sb3.portable import load_pretrained
 
     out = json.loads(on_robot(robot_python, ON_THE_ROBOT))
@@ -179,7 +182,7 @@ def test_the_wheel_carries_the_zoo_configs(robot_python):
 
 
 @pytest.mark.slow
-def test_a_robot_with_numpy_and_scipy_only_runs_a_mission(robot_python):
+def test_a_robot_with_numpy_scipy_and_safetensors_only_runs_a_mission(robot_python):
     from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
     from cadqn_sb3.runtime.policies import load_policy_pair
 

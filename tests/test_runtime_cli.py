@@ -171,7 +171,7 @@ def main_exit_code(*args: str) -> int:
 
 
 def test_a_policy_file_for_the_wrong_game_is_refused(tmp_path):
-    free = PRETRAINED_DIR / "conflict_free" / "policy.json"
+    free = PRETRAINED_DIR / "conflict_free" / "policy.safetensors"
     out = cadqn("--conflict-policy", str(free), double=False)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
     assert "--conflict-policy must be a 'conflict' policy" in out.stderr

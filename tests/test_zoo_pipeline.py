@@ -9,7 +9,7 @@ import pytest
 import yaml
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cadqn_sb3.training import TAGS
+from cadqn_sb3.training import SB3_TAGS, TAGS
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = str(ROOT / "zoo_configs" / "dqn.yml")
@@ -98,7 +98,7 @@ def test_zoo_train_logs_the_documented_tensorboard_tags(curriculum):
     events = sorted((curriculum / "tb" / ENV).glob("DQN_*"))[0]
     acc = EventAccumulator(str(events))
     acc.Reload()
-    assert set(TAGS.values()) <= set(acc.Tags()["scalars"])
+    assert set(TAGS.values()) | set(SB3_TAGS.values()) <= set(acc.Tags()["scalars"])
 
 
 def test_zoo_continues_a_stage_with_minus_i(curriculum):
@@ -200,19 +200,8 @@ def test_packaging_writes_every_shipped_file(curriculum):
     )
     assert out.returncode == 0, out.stderr[-3000:]
     folder = curriculum / "pretrained" / "conflict_paper"
-    expected = {
-        "model.zip",
-        "config.yml",
-        "args.yml",
-        "training_curve.png",
-        "evaluation.json",
-        "evaluation.txt",
-        "policy.json",
-        "policy.npz",
-        "policy.onnx",
-        "provenance.json",
-        "README.md",
-    }
+    expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
+                "policy.safetensors", "policy.onnx", "provenance.json", "README.md"}
     assert expected <= {p.name for p in folder.iterdir()}
     figure = curriculum / "figures" / "training_curve_conflict_paper.png"
     assert figure.read_bytes() == (folder / "training_curve.png").read_bytes()

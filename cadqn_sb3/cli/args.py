@@ -37,11 +37,14 @@ seed = int_in(0)
 
 def policy_files(option: str, value: str | Path | None) -> list[tuple[str, Path]]:
     """``(option, path)`` of the files a policy option reads: an exported policy's
-    ``.json`` header and the ``.npz`` beside it (none for a shipped policy's name), the
-    inputs that :func:`~cadqn_sb3.files.check_outputs` keeps outputs away from."""
+    ``.safetensors`` file, or a legacy policy's ``.json`` header and the ``.npz`` beside it
+    (none for a shipped policy's name), the inputs that
+    :func:`~cadqn_sb3.files.check_outputs` keeps outputs away from."""
     from cadqn_sb3.portable.shipped import SHIPPED
 
     if value is None or str(value) in {p.alias for p in SHIPPED.values()}:
         return []
     path = Path(value)
-    return [(option, path.with_suffix(".json")), (option, path.with_suffix(".npz"))]
+    if path.suffix == ".json":
+        return [(option, path), (option, path.with_suffix(".npz"))]
+    return [(option, path)]

@@ -25,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "and report collision-free rate, solved rate, mean return and mean gap to the exact optimum "
         "(conflict game), or reach rate and path length over the shortest path (conflict-free game).",
     )
-    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint or an exported policy .json")
+    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint or an exported policy .safetensors (or a legacy .json)")
     p.add_argument("--episodes", type=int_in(1, MAX_EPISODES), default=10_000,
                    help=f"instances per robot count, at most {MAX_EPISODES} (default: 10000)")
     p.add_argument("--robots", type=int_in(2, 4), nargs="+", default=None, help="robot counts, each 2..4, conflict game only (default: 2 3 4)")
@@ -41,7 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def load_actor(path: Path, trust: bool = False):
     """An actor for ``path``: an SB3 ``.zip`` (needs SB3; unpickled only if ``trust``) or
-    an exported ``.json`` policy."""
+    an exported ``.safetensors`` policy (or a legacy ``.json``)."""
     if not path.exists():
         raise CliError(f"checkpoint not found: {path}")
     if path.suffix == ".zip":
