@@ -23,11 +23,13 @@ import cadqn_sb3
 from cadqn_sb3 import cli
 from cadqn_sb3.core import Action
 from cadqn_sb3.envs import ConflictEnv, ConflictFreeEnv, ConflictGame
+from cadqn_sb3.studies.runner import LOCK_NAME
 from cadqn_sb3.envs.conflict_instances import ConflictInstance
 from cadqn_sb3.portable import PRETRAINED_DIR
 from cadqn_sb3.runtime.mission import MissionConfig
 
 CONFLICT_POLICY = str(PRETRAINED_DIR / "conflict_extended" / "policy.safetensors")
+LEGACY_POLICY = Path(__file__).resolve().parent / "data" / "legacy_policies" / "conflict_free" / "policy.json"
 FREE_POLICY = str(PRETRAINED_DIR / "conflict_free" / "policy.safetensors")
 QUICK = ["--time-limit", "5"]
 
@@ -75,7 +77,7 @@ COMMAND_CASES = [
     (["study", "time_vs_robots", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
     # inputs that are not what they claim
     (["evaluate", "{tmp}/missing.zip"], "checkpoint not found"),
-    (["evaluate", "{file}"], "expected an exported policy's .json header"),
+    (["evaluate", "{file}"], "expected an exported policy's .safetensors file"),
     (["export", "{tmp}/missing.zip"], "not found"),
     (["export", "{file}"], "CHECKPOINT must be an SB3 .zip checkpoint"),
     (["mission", "--conflict-policy", "{file}"], "--conflict-policy"),
@@ -86,13 +88,19 @@ COMMAND_CASES = [
     (["export", "{fifo}.zip"], "is not a regular file"),
     (["evaluate", "{fifo}.json"], "is not a regular file"),
     (["mission", "--conflict-policy", "{fifo}.json"], "is not a regular file"),
-    (["study", "time_vs_robots", "--out", "{fifo_study}"], "time_vs_robots.csv is not a regular file"),
+    (["study", "time_vs_robots", "--out", "{fifo_study}"], "time_vs_robots.db is not a regular file"),
     # an output over an input, or two outputs at one path: refused before the mission
-    (["mission", *QUICK, "--json", "{policy}", "--conflict-policy", "{policy}"], "is the --conflict-policy input; an output must not overwrite an input"),
-    (["mission", *QUICK, "--png", "{policy_npz}", "--conflict-policy", "{policy}"], "--png: "),
-    (["mission", *QUICK, "--trace", "{policy_npz}", "--free-policy", "{policy}"], "is the --free-policy input"),
+    (
+        ["mission", *QUICK, "--json", "{policy}", "--conflict-policy", "{policy}"],
+        "is the --conflict-policy input; an output must not overwrite an input",
+    ),
+    (["mission", *QUICK, "--png", "{policy}", "--conflict-policy", "{policy}"], "--png: "),
+    (["mission", *QUICK, "--trace", "{legacy_npz}", "--free-policy", "{legacy}"], "is the --free-policy input"),
     (["mission", *QUICK, "--json", "{tmp}/x", "--png", "{tmp}/x"], "--png: "),
-    (["mission", *QUICK, "--json", "{tmp}/x", "--trace", "{tmp}/./x"], "is also the --json output; give each output its own path"),
+    (
+        ["mission", *QUICK, "--json", "{tmp}/x", "--trace", "{tmp}/./x"],
+        "is also the --json output; give each output its own path",
+    ),
     (["evaluate", "{policy}", "--episodes", "5", "--json", "{policy}"], "--json: "),
     # names too long for the file or for the temporary name beside it
     (["mission", *QUICK, "--json", "{tmp}/" + "n" * 256 + ".json"], "more than the 255 a file name may have"),
@@ -143,10 +151,11 @@ def places(tmp_path) -> dict[str, str]:
     for suffix in (".zip", ".json"):
         os.mkfifo(tmp_path / f"fifo{suffix}")
     (tmp_path / "fifo_study").mkdir()
-    os.mkfifo(tmp_path / "fifo_study" / "time_vs_robots.csv")
+    os.mkfifo(tmp_path / "fifo_study" / "time_vs_robots.db")
     (tmp_path / "P").mkdir()
-    for suffix in (".json", ".npz"):
-        shutil.copy(Path(CONFLICT_POLICY).with_suffix(suffix), tmp_path / "P" / f"policy{suffix}")
+    shutil.copy(CONFLICT_POLICY, tmp_path / "P" / "policy.safetensors")
+    for suffix in (".json", ".npz"):  # a policy in the legacy format: a header and its weights
+        shutil.copy(LEGACY_POLICY.with_suffix(suffix), tmp_path / "P" / f"legacy{suffix}")
     return {
         "fifo": str(tmp_path / "fifo"),
         "fifo_study": str(tmp_path / "fifo_study"),
@@ -154,8 +163,9 @@ def places(tmp_path) -> dict[str, str]:
         "file": str(tmp_path / "file.txt"),
         "locked": str(locked_folder(tmp_path)),
         "ckpt": str(PRETRAINED_DIR / "conflict_free" / "model.zip"),
-        "policy": str(tmp_path / "P" / "policy.json"),
-        "policy_npz": str(tmp_path / "P" / "policy.npz"),
+        "policy": str(tmp_path / "P" / "policy.safetensors"),
+        "legacy": str(tmp_path / "P" / "legacy.json"),
+        "legacy_npz": str(tmp_path / "P" / "legacy.npz"),
     }
 
 
@@ -178,7 +188,9 @@ def assert_one_line_error(code, out, err, seconds, expected: str) -> None:
 
 
 def files_in(folder: str) -> set[str]:
-    return {str(p) for p in Path(folder).rglob("*")}
+    """Every path under ``folder`` but a study folder's lock file (``filelock`` leaves it
+    in place once taken; it holds nothing)."""
+    return {str(p) for p in Path(folder).rglob("*") if p.name != LOCK_NAME}
 
 
 @pytest.mark.parametrize("argv, expected", COMMAND_CASES, ids=[" ".join(a)[:60] for a, _ in COMMAND_CASES])
@@ -195,7 +207,9 @@ def test_a_bad_command_line_is_one_line_and_exit_2(places, capsys, argv, expecte
 @pytest.mark.parametrize("argv, option, name", OUTPUTS, ids=[f"{a[0]} {o}" for a, o, _ in OUTPUTS])
 def test_an_output_path_that_cannot_be_written_is_refused_before_the_work(places, capsys, argv, option, name, bad):
     template, message = FOLDER_IN_PLACE if (name.endswith("/") and bad == "in its place") else BAD_PATHS[bad]
-    if argv[0] == "export" and bad == "in its place":  # -o FILE is fine (FILE.safetensors): a folder named FILE.safetensors is not
+    if (
+        argv[0] == "export" and bad == "in its place"
+    ):  # -o FILE is fine (FILE.safetensors): a folder named FILE.safetensors is not
         (Path(places["tmp"]) / "taken.safetensors").mkdir()
         template, message = "{tmp}/taken", "is a folder"
     path = template.format(name=name.rstrip("/"), **places)
@@ -461,12 +475,15 @@ def shipped_copy(tmp_path) -> Path:
     return tmp_path / "out"
 
 
-@pytest.mark.parametrize("config, refused", [
-    ("!!python/object/apply:os.system ['touch {marker}']\n", True),
-    ("batch_size: !!python/object/apply:os.system ['touch {marker}']\n", False),
-    ("!!python/object/new:subprocess.Popen [['touch', '{marker}']]\n", True),
-    ("a: &x [1]\nb: *x\n", True),
-])
+@pytest.mark.parametrize(
+    "config, refused",
+    [
+        ("!!python/object/apply:os.system ['touch {marker}']\n", True),
+        ("batch_size: !!python/object/apply:os.system ['touch {marker}']\n", False),
+        ("!!python/object/new:subprocess.Popen [['touch', '{marker}']]\n", True),
+        ("a: &x [1]\nb: *x\n", True),
+    ],
+)
 def test_refresh_never_runs_code_from_a_run_folders_yaml(shipped_copy, tmp_path, config, refused):
     marker = tmp_path / "pwned"
     (shipped_copy / "conflict_free" / "config.yml").write_text(config.format(marker=marker))
@@ -494,16 +511,27 @@ def test_zoo_enjoy_refuses_in_one_line_without_trust_checkpoint(capsys):
     with pytest.raises(SystemExit) as stop:
         zoo.main(["enjoy", "--algo", "dqn", "--env", cadqn_sb3.CONFLICT_ENV_ID, "-f", "logs", "--no-render"])
     err = capsys.readouterr().err
-    assert stop.value.code == 2 and err.count("\n") == 1 and "unsafe on untrusted folders" in err and "--trust-checkpoint" in err
+    assert (
+        stop.value.code == 2 and err.count("\n") == 1 and "unsafe on untrusted folders" in err and "--trust-checkpoint" in err
+    )
 
 
 def small_trace(**changes):
     from cadqn_sb3.runtime.trace import Trace
 
     n = changes.pop("n", 2)
-    values = dict(t=np.array([0.0, 0.1]), robots=np.ones((2, n, 2)), headings=np.zeros((2, n)), alive=np.ones((2, n), bool),
-                  hale=np.ones((2, 2)), area=np.array([10.0, 10.0]), swarm_radius=5.0, targets=np.ones((1, 2)),
-                  need=np.ones((2, 1), np.int64), initial_need=np.ones(1, np.int64))
+    values = dict(
+        t=np.array([0.0, 0.1]),
+        robots=np.ones((2, n, 2)),
+        headings=np.zeros((2, n)),
+        alive=np.ones((2, n), bool),
+        hale=np.ones((2, 2)),
+        area=np.array([10.0, 10.0]),
+        swarm_radius=5.0,
+        targets=np.ones((1, 2)),
+        need=np.ones((2, 1), np.int64),
+        initial_need=np.ones(1, np.int64),
+    )
     values.update(changes)
     return Trace(**values)
 
@@ -544,7 +572,9 @@ def test_an_npz_member_declaring_more_than_it_holds_is_refused_before_it_is_read
     with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp_path / "bad.npz", "w") as dst:
         for name in src.namelist():
             dst.writestr(name, header.getvalue() + b"\0" * 64 if name == "robots.npy" else src.read(name))
-    with pytest.raises(ValueError, match=r"robots: its header declares shape \(2, 2199023255552, 2\) of float64, more data than"):
+    with pytest.raises(
+        ValueError, match=r"robots: its header declares shape \(2, 2199023255552, 2\) of float64, more data than"
+    ):
         load_trace(tmp_path / "bad.npz")
 
 

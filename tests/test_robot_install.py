@@ -1,4 +1,4 @@
-"""The robot-side install (docs/portable.md, "The robot-side install"): numpy, scipy and safetensors,
+"""The robot-side install (docs/portable.md, "The robot-side install"): numpy, scipy, safetensors and filelock,
 then the cadqn-sb3 wheel with ``pip install --no-deps``, in a venv that holds nothing else. It
 loads a shipped policy with the numpy runner, runs a swarm mission, finds the wheel's
 zoo_configs, and its ``cadqn`` command starts: ``--version``, ``--help``, ``mission`` (the
@@ -6,7 +6,7 @@ same summary as the full install) and ``study`` run, and a command that needs to
 Gymnasium says so in one line.
 
 The wheel build and venv take a minute on a busy machine (``slow``); the fast check runs
-the same commands on this tree with numpy, scipy and safetensors alone on ``sys.path`` (``python -S``:
+the same commands on this tree with numpy, scipy, safetensors and filelock alone on ``sys.path`` (``python -S``:
 no site-packages)."""
 
 import json
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import safetensors
+import filelock
 import safetensors
 import scipy
 
@@ -58,11 +59,11 @@ print(json.dumps(result.summary(), sort_keys=True, default=str))
 
 
 def link_robot_packages(folder: Path) -> Path:
-    """``folder`` holding links to this interpreter's numpy, scipy and safetensors (the
-    packages, their .libs and dist-info): "pip install numpy scipy safetensors" without a
-    network."""
+    """``folder`` holding links to this interpreter's numpy, scipy, safetensors and filelock (the
+    packages, their .libs and dist-info): "pip install numpy scipy safetensors filelock"
+    without a network."""
     folder.mkdir()
-    for package in (np, scipy, safetensors):
+    for package in (np, scipy, safetensors, filelock):
         home = Path(package.__file__).parent
         for entry in home.parent.glob(f"{package.__name__}*"):
             if entry.name.split("-")[0].split(".")[0] == package.__name__:
@@ -72,12 +73,14 @@ def link_robot_packages(folder: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def bare_cadqn(tmp_path_factory) -> list[str]:
-    """The ``cadqn`` command of this tree on an interpreter that sees numpy, scipy, safetensors and
-    the standard library only (``-I -S``: no site-packages, no PYTHONPATH)."""
+    """The ``cadqn`` command of this tree on an interpreter that sees the robot packages (numpy,
+    scipy, safetensors, filelock) and the standard library only (``-I -S``: no site-packages, no PYTHONPATH)."""
     path = link_robot_packages(tmp_path_factory.mktemp("bare") / "site")
     (path / "cadqn_sb3").symlink_to(ROOT / "cadqn_sb3")
-    start = (f"import sys, runpy; sys.path.insert(0, {str(path)!r}); sys.argv[0] = 'cadqn'; "
-             "runpy.run_module('cadqn_sb3.cli', run_name='__main__')")
+    start = (
+        f"import sys, runpy; sys.path.insert(0, {str(path)!r}); sys.argv[0] = 'cadqn'; "
+        "runpy.run_module('cadqn_sb3.cli', run_name='__main__')"
+    )
     return [sys.executable, "-I", "-S", "-c", start]
 
 
@@ -93,18 +96,25 @@ def venv_with(wheel: Path, folder: Path, packages: Path) -> Path:
     line) and has ``wheel`` installed with ``--no-deps``; its python."""
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True, timeout=120)
     python = folder / "bin" / "python"
-    site = Path(subprocess.check_output(
-        [str(python), "-I", "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True).strip())
+    site = Path(
+        subprocess.check_output(
+            [str(python), "-I", "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True
+        ).strip()
+    )
     (site / "packages.pth").write_text(f"{packages}\n")
-    install = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
-                              "--no-index", "-q", str(wheel)], capture_output=True, text=True, timeout=300)
+    install = subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index", "-q", str(wheel)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert install.returncode == 0, install.stderr[-3000:]
     return python
 
 
 @pytest.fixture(scope="module")
 def robot_python(wheel, tmp_path_factory) -> Path:
-    """A venv with numpy and scipy only (the test's own copies, linked in) and the
+    """A venv with the robot packages only (the test's own copies, linked in) and the
     wheel installed with ``--no-deps``."""
     work = tmp_path_factory.mktemp("robot")
     return venv_with(wheel, work / "venv", link_robot_packages(work / "numpy_scipy"))
@@ -132,8 +142,9 @@ def check_the_robot_command(command: list[str], work: Path) -> None:
     mission = ["mission", "--robots", "3", "--seed", "0", "--json"]
     robot = cadqn(command, *mission, "robot.json", cwd=work)
     assert robot.returncode == 0, robot.stderr[-3000:]
-    full = subprocess.run([sys.executable, "-m", "cadqn_sb3", *mission, str(work / "full.json")], capture_output=True,
-                          text=True, timeout=300)
+    full = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3", *mission, str(work / "full.json")], capture_output=True, text=True, timeout=300
+    )
     assert full.returncode == 0, full.stderr[-3000:]
     assert json.loads((work / "robot.json").read_text()) == json.loads((work / "full.json").read_text())
     assert robot.stdout.splitlines()[:-1] == full.stdout.splitlines()[:-1]  # the same summary (last line: the file)
@@ -144,16 +155,31 @@ def check_the_robot_command(command: list[str], work: Path) -> None:
         assert line.startswith(f"cadqn {name}: error: needs ") and "not installed" in line
     no_picture = cadqn(command, "mission", "--png", "m.png", cwd=work)
     assert no_picture.returncode == 2 and no_picture.stderr.strip() == (
-        "cadqn mission: error: --png needs matplotlib, which is not installed (pip install matplotlib)")
+        "cadqn mission: error: --png needs matplotlib, which is not installed (pip install matplotlib)"
+    )
 
 
-def test_the_cadqn_command_starts_and_runs_missions_with_numpy_scipy_and_safetensors_only(bare_cadqn, tmp_path):
+def test_the_cadqn_command_starts_and_runs_missions_with_the_robot_packages_only(bare_cadqn, tmp_path):
     check_the_robot_command(bare_cadqn, tmp_path)
 
 
-def test_a_study_runs_with_numpy_scipy_and_safetensors_only_and_says_it_draws_no_figure(bare_cadqn, tmp_path):
-    done = cadqn(bare_cadqn, "study", "mrt_share", "--runs", "1", "--workers", "1", "--targets", "3", "--time-limit", "60",
-                 "--out", "s", cwd=tmp_path)
+def test_a_study_runs_with_the_robot_packages_only_and_says_it_draws_no_figure(bare_cadqn, tmp_path):
+    done = cadqn(
+        bare_cadqn,
+        "study",
+        "mrt_share",
+        "--runs",
+        "1",
+        "--workers",
+        "1",
+        "--targets",
+        "3",
+        "--time-limit",
+        "60",
+        "--out",
+        "s",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "s" / "mrt_share_summary.csv").is_file() and not (tmp_path / "s" / "mrt_share.png").exists()
     assert "no mrt_share.png: matplotlib is not installed" in done.stdout
@@ -165,7 +191,7 @@ def test_the_wheels_cadqn_command_on_the_robot(robot_python, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_robot_with_numpy_scipy_and_safetensors_only_runs_a_shipped_policy(robot_python):
+def test_a_robot_with_the_robot_packages_only_runs_a_shipped_policy(robot_python):
     from cadqn_sb3.portable import load_pretrained
 
     out = json.loads(on_robot(robot_python, ON_THE_ROBOT))
@@ -182,7 +208,7 @@ def test_the_wheel_carries_the_zoo_configs(robot_python):
 
 
 @pytest.mark.slow
-def test_a_robot_with_numpy_scipy_and_safetensors_only_runs_a_mission(robot_python):
+def test_a_robot_with_the_robot_packages_only_runs_a_mission(robot_python):
     from cadqn_sb3.runtime import CadqnPlanner, MissionConfig, run_mission
     from cadqn_sb3.runtime.policies import load_policy_pair
 
@@ -212,9 +238,11 @@ def test_the_wheel_with_the_full_dependencies_evaluates_a_shipped_checkpoint(whe
     import sysconfig
 
     python = venv_with(wheel, tmp_path / "venv", Path(sysconfig.get_paths()["purelib"]))
-    code = ("import cadqn_sb3, sys; from cadqn_sb3.cli import main; print(cadqn_sb3.__file__); "
-            "sys.exit(main(['evaluate', str(cadqn_sb3.pretrained_zoo_folder() / 'dqn' / 'CADQN-ConflictFree-v0_1' / "
-            "'CADQN-ConflictFree-v0.zip'), '--episodes', '50']))")
+    code = (
+        "import cadqn_sb3, sys; from cadqn_sb3.cli import main; print(cadqn_sb3.__file__); "
+        "sys.exit(main(['evaluate', str(cadqn_sb3.pretrained_zoo_folder() / 'dqn' / 'CADQN-ConflictFree-v0_1' / "
+        "'CADQN-ConflictFree-v0.zip'), '--episodes', '50']))"
+    )
     done = subprocess.run([str(python), "-I", "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     assert str(tmp_path / "venv") in done.stdout.splitlines()[0]  # the wheel's copy, not this tree

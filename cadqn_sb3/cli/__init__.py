@@ -3,7 +3,7 @@
 A plain dispatcher: each subcommand is a module of this package with
 ``add_parser(subparsers)`` and a handler that returns an exit code, imported only when it
 is the one chosen, so ``cadqn --help``, ``mission`` and ``study`` start on the robot-side
-install (numpy and scipy) and a command that needs what is not installed there says so in
+install (numpy, scipy, safetensors and filelock) and a command that needs what is not installed there says so in
 one line. Bad input raises :class:`CliError` (or ``ValueError`` from the library,
 ``OSError`` from a file), which prints one line and exits 2.
 """
@@ -31,7 +31,7 @@ def _needs(command: str, err: ModuleNotFoundError) -> MissingDependency:
         raise err
     return MissingDependency(
         f"cadqn {command}: error: needs {err.name.split('.')[0]}, which is not installed here (the robot-side "
-        f"install, numpy and scipy, runs mission and study); install cadqn-sb3 with its dependencies for {command}"
+        f"install, numpy, scipy, safetensors and filelock, runs mission and study); install cadqn-sb3 with its dependencies for {command}"
     )
 
 

@@ -9,7 +9,7 @@ from cadqn_sb3.files import atomic_path
 
 
 def can_draw() -> bool:
-    """Whether matplotlib is installed (the robot-side install has numpy and scipy only)."""
+    """Whether matplotlib is installed (the robot-side install has no matplotlib)."""
     return importlib.util.find_spec("matplotlib") is not None
 
 

@@ -44,7 +44,7 @@ from typing import Any
 
 try:
     from tqdm import tqdm
-except ImportError:  # the robot-side install (numpy and scipy only): no progress bar
+except ImportError:  # the robot-side install (no tqdm): no progress bar
     tqdm = None
 
 from filelock import FileLock, Timeout
