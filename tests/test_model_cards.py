@@ -16,6 +16,7 @@ from huggingface_hub import ModelCard
 
 from cadqn_sb3.export.model_card import load_zoo_yaml, model_card
 from cadqn_sb3.export.promote import POLICY_FILES, evaluation_diff, promote
+from cadqn_sb3.portable.format import policy_bytes, read_policy_file
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 from cadqn_sb3.safe_files import UnsafeFileError
 
@@ -86,11 +87,10 @@ def run_and_shipped(tmp_path):
     report = json.loads((new / "evaluation.json").read_text())
     report["scores"][1]["reached"] = 0.5
     (new / "evaluation.json").write_text(json.dumps(report))
-    with np.load(new / "policy.npz") as weights:
-        arrays = {k: weights[k] for k in weights.files}
+    header, arrays = read_policy_file(new / "policy.safetensors")
     first = sorted(arrays)[0]
     arrays[first] = arrays[first] + np.float32(0.25)
-    np.savez(new / "policy.npz", **arrays)
+    (new / "policy.safetensors").write_bytes(policy_bytes(header, arrays))
     (tmp_path / "run" / "figures").mkdir()
     (tmp_path / "run" / "figures" / "training_curve_conflict_free.png").write_bytes(b"png")
     return tmp_path / "run", shipped
@@ -101,7 +101,7 @@ def test_the_evaluation_diff_marks_each_changed_score_and_the_weights(run_and_sh
     lines = evaluation_diff(shipped / "conflict_free", run / "pretrained" / "conflict_free")
     changed = [line for line in lines if line.startswith("* ")]
     assert len(changed) == 1 and "2 masked reached" in changed[0] and changed[0].endswith("->   0.50000")
-    assert lines[-1] == "  weights (policy.npz): differ (largest difference 0.25)"
+    assert lines[-1] == "  weights (policy.safetensors): differ (largest difference 0.25)"
     same = evaluation_diff(shipped / "conflict_free", shipped / "conflict_free")
     assert not [line for line in same if line.startswith("* ")] and same[-1].endswith("identical")
 
@@ -111,7 +111,8 @@ def test_promote_prints_the_diff_then_copies_and_dry_run_copies_nothing(run_and_
     figures = tmp_path / "figures"
     promote(run, shipped, figures, dry_run=True)
     assert "* 2 masked reached" in capsys.readouterr().out
-    assert (shipped / "conflict_free" / "policy.npz").read_bytes() == (PRETRAINED_DIR / "conflict_free" / "policy.npz").read_bytes()
+    shipped_file = PRETRAINED_DIR / "conflict_free" / "policy.safetensors"
+    assert (shipped / "conflict_free" / "policy.safetensors").read_bytes() == shipped_file.read_bytes()
     assert promote(run, shipped, figures) == ["conflict_free"]
     for f in POLICY_FILES:
         assert (shipped / "conflict_free" / f).read_bytes() == (run / "pretrained" / "conflict_free" / f).read_bytes()

@@ -16,11 +16,12 @@ import numpy as np
 
 from cadqn_sb3.export.pretrained import write_zoo_entry
 from cadqn_sb3.files import write_bytes
+from cadqn_sb3.portable.format import read_policy_file
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 
 #: The files of a packaged policy folder, all copied on promotion.
 POLICY_FILES = ("model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
-                "policy.json", "policy.npz", "policy.onnx", "provenance.json", "README.md")
+                "policy.safetensors", "policy.onnx", "provenance.json", "README.md")
 #: Where the repository keeps the training curves the docs show.
 FIGURES_DIR = PRETRAINED_DIR.parent.parent / "docs" / "figures"
 
@@ -46,20 +47,20 @@ def evaluation_diff(old: Path, new: Path) -> list[str]:
         a, b = before.get(key), after.get(key)
         mark = "  " if a == b else "* "
         lines.append(f"{mark}{key:<34} {'-' if a is None else f'{a:.5f}':>9} -> {'-' if b is None else f'{b:.5f}':>9}")
-    lines.append(f"  weights (policy.npz): {weights_diff(old / 'policy.npz', new / 'policy.npz')}")
+    lines.append(f"  weights (policy.safetensors): {weights_diff(old / 'policy.safetensors', new / 'policy.safetensors')}")
     return lines
 
 
 def weights_diff(old: Path, new: Path) -> str:
-    """``"identical"`` if the two weight files hold the same arrays bit for bit (the
-    files' own bytes differ by their zip timestamps), else how they differ."""
+    """``"identical"`` if the two policy files hold the same arrays bit for bit (their
+    metadata, the provenance, may differ), else how they differ."""
     if not old.is_file():
         return "new"
-    with np.load(old) as a, np.load(new) as b:
-        if sorted(a.files) != sorted(b.files) or any(a[k].shape != b[k].shape for k in a.files):
-            return "differ (other arrays)"
-        largest = max(float(np.max(np.abs(a[k].astype(np.float64) - b[k]), initial=0.0)) for k in a.files)
-        same = all(a[k].tobytes() == b[k].tobytes() for k in a.files)
+    (_, a), (_, b) = read_policy_file(old), read_policy_file(new)
+    if sorted(a) != sorted(b) or any(a[k].shape != b[k].shape for k in a):
+        return "differ (other arrays)"
+    largest = max(float(np.max(np.abs(a[k].astype(np.float64) - b[k]), initial=0.0)) for k in a)
+    same = all(a[k].tobytes() == b[k].tobytes() for k in a)
     return "identical" if same else f"differ (largest difference {largest:.3g})"
 
 
