@@ -4,7 +4,7 @@ own (``state_agreement_signs``), and where they are not, why.
 
 Comparison setting (90 x 90 m, 15 targets, r_g 20 m, 30 x 30 m box, 300 s), safety layer
 on, shipped policies. Classes of a disagreeing pair, from the two robots' allocations of
-that decision (``Beliefs.waiting``) and their pursuits (``Pursuits.target``):
+that decision (``Beliefs.waiting``) and the targets they make for (``Intentions.target``):
 
 * ``allocation``: one robot's allocation gives the mate a target and the other's gives
   it another target or none (they sense or remember different targets);
@@ -59,7 +59,7 @@ def one(args: tuple[str, int, int]) -> Counter:
             # an allocation of this decision replaces the robot's dict; one left in place
             # is an earlier decision's (the robot had no target in the box to allocate)
             waiting = [now if now is not old else {} for now, old in zip(planner.beliefs.waiting, before, strict=True)]
-            pursuing = planner.pursuits.target.tolist()
+            pursuing = planner.intentions.target.tolist()
             for k, plan, m, mate in board_pairs(plans):
                 cell, goal = plan["board"][m]
                 counts["pairs"] += 1

@@ -3,8 +3,11 @@ clock, each from its own sensing and memory only (no messages).
 
 For each operational robot:
 
-1. **grid** (:mod:`~cadqn_sb3.runtime.context_grid`): the lattice centred on the HALE,
-   the same for every robot (all sense the HALE alike). **Which node each robot holds**
+1. **grid** (:mod:`~cadqn_sb3.runtime.context_grid`): the lattice centred on the HALE
+   plus the robot's lead (:class:`~cadqn_sb3.runtime.search.SwarmLead`, from the heading
+   it wants: toward the live target it makes for, held still once that target is inside
+   the box, else along the route), the same for every robot that wants the same
+   heading (all sense the HALE alike). **Which node each robot holds**
    is one deterministic rule applied to the robot and the neighbours it senses (exact
    positions): nearest (robot, node) pairs first, ties by id. Robots sit on nodes at
    every decision (they arrive by the tick, see :mod:`~cadqn_sb3.runtime.mission`), so
@@ -14,12 +17,10 @@ For each operational robot:
 2. **allocation**: eq. 5-6 over itself, the neighbours it does not presume failed and the
    live targets it remembers inside the box, excluding what it knows was visited by whom
    (:mod:`~cadqn_sb3.runtime.memory`).
-3. **goal node**: the node of its target; else, toward a remembered live target beside
-   the box, the node nearest it; else the search rule's node (:mod:`~cadqn_sb3.runtime.search`:
-   one node nearer the grid's centre, or with ``spread`` one node further from its
-   neighbours). The grid itself is centred on the HALE plus the swarm's lead
-   (:class:`~cadqn_sb3.runtime.search.SwarmLead`), which carries the searching swarm
-   along its route at the search pace.
+3. **goal node**: the node of its target; else the search rule's node
+   (:func:`~cadqn_sb3.runtime.search.formation_node`: a free node nearer the grid's
+   centre, or with ``spread`` first one further from its neighbours). The grid, carried
+   by the lead, moves the swarm.
 4. **Scenario-Identifier** (Algorithm 1) -> conflict (the 12-number state on the 2x2
    board) or conflict-free (the 2-number state, masked nodes). On a board, goal nodes
    two robots would share are made distinct (:func:`~cadqn_sb3.core.distinct_targets`),
@@ -85,7 +86,7 @@ from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.scenario import Scenario, identify
 from cadqn_sb3.runtime.config import CLEARANCE_MARGIN, LEAD_ROOM
 from cadqn_sb3.runtime.hale import HALE_GAIN
-from cadqn_sb3.runtime.search import SPREAD_NODES, Pursuits, Sweep, SwarmLead, formation_node, reach_route, unit
+from cadqn_sb3.runtime.search import SPREAD_NODES, Intentions, Sweep, SwarmLead, formation_node, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
 #: The HALE passes a point of the swarm's route when it comes this close, m (or a third
@@ -142,10 +143,10 @@ class CadqnPlanner:
         self.kinds = setup.kinds
         self.capacity = setup.capacity
         self.beliefs = Beliefs.empty(setup.starts, m)
-        route = reach_route(cfg.area, cfg.swarm_radius, cfg.sweep_spacing)
-        self.route = Sweep(route, max(ROUTE_PASS_RADIUS, cfg.swarm_radius / 3), ROUTE_LOOKAHEAD)
-        self.lead = SwarmLead(cfg.search_speed, HALE_GAIN, max(cfg.swarm_radius - cfg.grid_half_extent, LEAD_ROOM) + cfg.spacing)
-        self.pursuits = Pursuits(n, cfg.swarm_radius + cfg.r_global)
+        self.route = Sweep(setup.sweep, max(ROUTE_PASS_RADIUS, cfg.swarm_radius / 3), ROUTE_LOOKAHEAD)
+        limit = max(cfg.swarm_radius - cfg.grid_half_extent, LEAD_ROOM) + cfg.spacing
+        self.leads = [SwarmLead(cfg.search_speed, HALE_GAIN, limit) for _ in range(n)]
+        self.intentions = Intentions(n, m, cfg.search_speed)
         self.clearance = cfg.safety_distance + CLEARANCE_MARGIN
         self.decisions = 0
         self.conflict_decisions = 0
@@ -184,30 +185,50 @@ class CadqnPlanner:
         self._ranks = [(r - tick) % cfg.n_robots for r in range(cfg.n_robots)]
         mem.record_visits(obs.visits)
         mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
-        lead = self.lead.update(obs.hale_velocity, unit(self.route.goal(obs.hale, obs.time) - obs.hale))
-        lattice = self.last_lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area, lead)
         failed = mem.presumed_failed(obs.time).tolist()
         near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
         inside = near_hale[..., 0] & near_hale[..., 1]
         live = mem.known & (mem.need > 0)
-        pursued = self.pursuits.update(obs.time, obs.hale, live & ~inside & obs.alive[:, None], mem.position).tolist()
-        self._pursuit = {k: mem.position[k, j] for k, j in enumerate(pursued) if j >= 0}
-        sight = _Sight.of(obs, lattice, cfg.r_local)
-        box = _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds)
         alive = obs.alive.nonzero()[0].tolist()
+        views, of_robot = self._views(obs, live, inside, alive)
+        self.last_lattice = views[of_robot[alive[0]]][0].lattice if alive else build_lattice(
+            obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
 
         def plan_each() -> dict[int, dict | None]:
-            return {k: self._plan(obs, k, sight, failed[k], box) for k in alive}
+            return {k: self._plan(obs, k, views[of_robot[k]][0], failed[k], views[of_robot[k]][1]) for k in alive}
 
-        self._own_goals: dict[int, tuple[int, int]] = {}
+        self._own_goals: dict[int, np.ndarray] = {}
         if self.mate_goals == "oracle":  # a first pass for every robot's own goal
-            self._own_goals = {k: p["goal"] for k, p in plan_each().items() if p is not None}
+            own = {k: (p["goal"], views[of_robot[k]][0].lattice) for k, p in plan_each().items() if p is not None}
+            self._own_goals = {k: lattice.positions[lattice.shape.numbers[goal]] for k, (goal, lattice) in own.items()}
         plans = plan_each()
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
         self.conflict_decisions += sum(p is not None and p["conflict"] for p in plans.values())
         return plans
+
+    def _views(self, obs: Observation, live: np.ndarray, inside: np.ndarray, alive: list[int]) -> tuple[dict, dict[int, tuple]]:
+        """Each robot's lead (from its heading: toward the live target it makes for, zero
+        once that target is inside the box, else along the route), and for
+        each distinct lead the lattice, the sight and the box targets the robots with
+        that lead plan on; ``(views by lead, each robot's lead)``."""
+        cfg, mem = self.cfg, self.beliefs
+        route = unit(self.route.goal(obs.hale, obs.time) - obs.hale)
+        made_for = self.intentions.update(obs.time, obs.hale, live & obs.alive[:, None], mem.position).tolist()
+        of_robot = {}
+        for k in alive:
+            j = made_for[k]
+            heading = route if j < 0 else np.zeros(2) if inside[k, j] else unit(mem.position[k, j] - obs.hale)
+            of_robot[k] = tuple(self.leads[k].update(obs.hale_velocity, heading).tolist())
+        views = {}
+        for lead in dict.fromkeys(of_robot.values()):
+            lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area, np.array(lead))
+            if not len(lattice.positions):  # the lead took every node out of the box or the area
+                lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
+            sight = _Sight.of(obs, lattice, cfg.r_local)
+            views[lead] = (sight, _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds))
+        return views, of_robot
 
     def act(self, plans: dict[int, dict | None]) -> dict[int, int]:
         """Each planned robot's move from its policy (step 6): all conflict states in one
@@ -286,12 +307,10 @@ class CadqnPlanner:
 
         def goal_of(r: int) -> tuple[int, int]:
             if r not in goals:
-                if r != k and r in own_goals:  # the "oracle" diagnostic
-                    goals[r] = own_goals[r]
+                if r != k and r in own_goals:  # the "oracle" diagnostic: the mate's own goal, in this grid
+                    goals[r] = cell[int(np.argmin(np.hypot(*(lattice.positions - own_goals[r]).T)))]
                 elif r in choice:
                     goals[r] = target_cell(choice[r])
-                elif r == k and k in self._pursuit:  # toward a target beside the swarm
-                    goals[r] = cell[int(np.argmin(np.hypot(*(lattice.positions - self._pursuit[k]).T)))]
                 else:  # searching: the grid carries it; it keeps its place in the formation
                     others = [c for q, c in cells.items() if q != r]
                     goals[r] = formation_node(cells[r], others, exists, centre, spread_apart)

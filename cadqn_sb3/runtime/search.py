@@ -1,28 +1,37 @@
-"""Search: how the CA-DQN swarm moves while it has no target to neutralise.
+"""Search and pursuit: how the CA-DQN swarm moves while it has no target to neutralise
+in its box, and how it makes for the targets it remembers.
 
-**The route.** Every robot knows the same boustrophedon route over the area in advance
-(:func:`reach_route`): lanes close enough that every point of the area passes inside the
-swarm box, so a target the swarm senses on one lane is reached on that lane or the
-next, and no target needs a pursuit the rest of the swarm cannot know about. Where the
-swarm is along the route each robot reads from the HALE's track (:class:`Sweep`); all
-robots sense the same HALE, so they all read the same point without a message. The
-route repeats: a target missed in one pass (noise, missed detections, a failed robot) is
-met on the next.
+**The route.** Every robot knows the same boustrophedon sweep over the area in advance
+(the mission's sweep: lanes sized by what the swarm senses, the grid's width plus
+``2 r_g``, the sweep the coalition baseline follows too). Where the swarm is along it
+each robot reads from the HALE's track (:class:`Sweep`); all robots sense the same HALE,
+so they all read the same point without a message. The route repeats: a target missed
+in one pass (noise, missed detections, a failed robot) is met on the next.
 
 **The grid carries the swarm.** A searching robot holds its node, or steps to a free
-node nearer the grid's centre, so the formation stays compact around it (the paper:
-"when no targets are detected, the target node and assigned node can be the same, thus
-generating a straight-line trajectory"). The grid moves: it is centred on the HALE plus
-the swarm's lead (:class:`SwarmLead`), an offset every robot computes alike from the
-HALE's sensed velocity, so that the robots' centroid, and with it the HALE, advances
-along the route at the search pace whatever the number of robots. A robot that
-remembers a live target beside the box heads for the node nearest it
-(:class:`Pursuits`), pulling the swarm toward it.
+node nearer the grid's centre (:func:`formation_node`), so the formation stays compact
+(the paper: "when no targets are detected, the target node and assigned node can be
+the same, thus generating a straight-line trajectory"). The grid moves: each robot
+centres it on the HALE plus its *lead* (:class:`SwarmLead`), an offset it computes from
+the HALE's sensed velocity and the heading it wants, so that the robots' centroid, and
+with it the HALE, moves at the search pace whatever the number of robots.
+
+**Liveness.** Each robot makes for the live target it remembers nearest the HALE,
+wherever it lies (:class:`Intentions`): its heading points at the target until the
+target is inside the swarm box, and is then zero, so the swarm holds still while the
+allocation sends robots to it. Without a remembered live target the
+heading is the route's. A target made for longer than ``PURSUIT_TIME`` plus the flight
+to it at the pace is left for ``PURSUIT_DEFER_TIME`` (the robot makes for the next one
+or searches), so a target the swarm cannot finish (a mate that should visit it never
+learns of it) cannot hold the swarm for ever; the route and the memory bring it back.
+Robots that remember the same targets, as robots flying together mostly do, want the
+same heading and build the same grid; where memories differ, the leads differ by at
+most twice their limit until the headings agree again and the leads saturate alike.
 
 ``spread`` rule (the paper's): a searching robot's target node is instead the node next
-to it (or its own) furthest from its sensed neighbours ("select a target node away from
-the neighbouring robots"), so the swarm spreads within its grid, step by step; the grid
-carries it along the route alike.
+to it (or its own) furthest from its sensed neighbours, up to ``SPREAD_NODES`` apart
+("select a target node away from the neighbouring robots"), then nearest the centre;
+the grid carries it alike.
 """
 
 import math
@@ -127,28 +136,15 @@ def formation_node(
     return best
 
 
-#: How far inside the swarm box's edge every point of the area comes as the swarm
-#: follows its route, m (the route's lanes are this much closer than the box is wide).
-REACH_MARGIN = 3.0
-
-
-def reach_route(area: tuple[float, float], swarm_radius: float, lanes: float | None = None) -> np.ndarray:
-    """The CA-DQN swarm's route (:func:`sweep_path`): lanes at most ``2 (swarm_radius -
-    REACH_MARGIN)`` apart (or ``lanes`` m), the first and last that far inside the area's
-    edges, so that every point of the area passes ``REACH_MARGIN`` inside the swarm box
-    once a pass: a target the swarm senses it also reaches, on one lane or the next."""
-    reach = max(swarm_radius - REACH_MARGIN, 0.5)
-    return sweep_path(area, 2 * reach if lanes is None else lanes, reach)
-
-
 class SwarmLead:
-    """The offset of the swarm's grid from the HALE, m, which carries the swarm along its
-    route at the search pace: every robot holds its node of the grid centred on the
-    HALE plus this offset, and the HALE flies toward the robots' centroid. The offset is
-    an integral law on the HALE's velocity, which every robot senses alike, so every
-    robot computes the same offset and builds the same grid: each decision it moves by
-    ``gain`` times the velocity error (the search pace along ``heading`` minus the HALE's
-    velocity) over the HALE's approach rate, kept within ``limit`` m of the HALE.
+    """One robot's offset of the swarm's grid from the HALE, m, which carries the swarm
+    at the search pace along the robot's heading: the robot holds its node of the grid
+    centred on the HALE plus this offset, and the HALE flies toward the robots'
+    centroid. The offset is an integral law on the HALE's velocity, which every robot
+    senses alike, so robots that want the same heading compute the same offset and build
+    the same grid: each decision it moves by ``gain`` times the velocity error (the
+    search pace along ``heading``, or zero to hold still, minus the HALE's velocity)
+    over the HALE's approach rate, kept within ``limit`` m of the HALE.
 
     :param pace: the search pace, m/s.
     :param rate: the HALE's approach rate toward the centroid, 1/s.
@@ -175,41 +171,42 @@ class SwarmLead:
         return self.offset
 
 
-#: How long a robot steers toward a remembered target outside the swarm box before it
-#: gives up, and how long it then leaves that target to the route, s.
+#: How long a robot makes for a remembered target (beyond the flight to it at the pace)
+#: before it gives up, and how long it then leaves that target, s.
 PURSUIT_TIME = 20.0
 PURSUIT_DEFER_TIME = 30.0
 
 
-class Pursuits:
-    """Which remembered live target outside the swarm box each robot pursues: the one
-    nearest the HALE within ``reach`` m of it, from the robot's own memory. A pursuit
-    that has not brought its target into the box within ``PURSUIT_TIME`` is left to the
-    route for ``PURSUIT_DEFER_TIME`` (robots pursuing targets on opposite sides would
-    otherwise hold the swarm still); the route comes back to it.
+class Intentions:
+    """The remembered live target each robot makes for: the one nearest the HALE, from
+    the robot's own memory, wherever it lies. A robot that has made for one target for
+    ``PURSUIT_TIME`` plus the time to fly to it at the pace without neutralising it
+    leaves it for ``PURSUIT_DEFER_TIME`` (and makes for the next, or searches).
 
     :param n: robots.
-    :param reach: how far from the HALE a remembered target is pursued, m.
+    :param m: targets.
+    :param pace: the search pace, m/s.
     """
 
-    def __init__(self, n: int, reach: float):
-        self.reach = reach
+    def __init__(self, n: int, m: int, pace: float):
+        self.pace = pace
         self.target = np.full(n, -1)
         self.since = np.zeros(n)
-        self.deferred = np.zeros(n)
+        self.allowed = np.zeros(n)
+        self.deferred = np.zeros((n, m))
 
-    def update(self, time: float, hale: np.ndarray, pending: np.ndarray, positions: np.ndarray) -> np.ndarray:
-        """``(N,)`` the target each robot pursues (-1: none), from ``pending (N, M)``: its
-        remembered live targets outside the box, at ``positions (N, M, 2)``."""
-        overdue = (self.target >= 0) & (time - self.since >= PURSUIT_TIME)
-        self.deferred[overdue] = time + PURSUIT_DEFER_TIME
-        chosen = np.full(len(pending), -1)
-        if np.count_nonzero(pending):
-            distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
-            wanted = pending & (distance <= self.reach) & (self.deferred <= time)[:, None]
-            pursue = wanted.any(axis=1)
-            chosen = np.where(pursue, np.where(wanted, distance, np.inf).argmin(axis=1), -1)
-        self.since[chosen != self.target] = time
+    def update(self, time: float, hale: np.ndarray, live: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """``(N,)`` the target each robot makes for (-1: none), from ``live (N, M)``: its
+        remembered live targets, at ``positions (N, M, 2)``."""
+        rows = np.arange(len(live))
+        overdue = (self.target >= 0) & (time - self.since >= self.allowed)
+        self.deferred[rows[overdue], self.target[overdue]] = time + PURSUIT_DEFER_TIME
+        distance = np.hypot(positions[..., 0] - hale[0], positions[..., 1] - hale[1])
+        wanted = live & (self.deferred <= time)
+        chosen = np.where(wanted.any(axis=1), np.where(wanted, distance, np.inf).argmin(axis=1), -1)
+        new = chosen != self.target
+        self.since[new] = time
+        self.allowed[new] = PURSUIT_TIME + distance[rows, np.maximum(chosen, 0)][new] / self.pace
         self.target = chosen
         return chosen
 
