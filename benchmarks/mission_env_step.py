@@ -49,7 +49,10 @@ def main() -> None:
                 obs, *_ = env.step(cadqn_actions(policies, obs, cfg.grid_size))
                 steps += 1
             env_s += time.perf_counter() - start
-        print(f"{n:>6} {loop_s:>10.2f} {env_s:>8.2f} {steps / env_s:>12.0f} {agent_steps / env_s:>14.0f} {env_s / loop_s:>13.2f}x")
+        print(
+            f"{n:>6} {loop_s:>10.2f} {env_s:>8.2f} {steps / env_s:>12.0f} {agent_steps / env_s:>14.0f} "
+            f"{env_s / loop_s:>13.2f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -23,4 +23,4 @@ def run_rows(one: Callable[[tuple], dict], rows: list[tuple[str, int]], seeds: i
     processes; each row's results, in seed order."""
     with ProcessPoolExecutor(workers) as pool:
         results = list(pool.map(one, [(variant, n, seed) for variant, n in rows for seed in range(seeds)]))
-    return [results[i * seeds:(i + 1) * seeds] for i in range(len(rows))]
+    return [results[i * seeds : (i + 1) * seeds] for i in range(len(rows))]

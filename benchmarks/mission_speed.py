@@ -40,8 +40,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", type=int, nargs="+", default=[3, 6, 15], help="swarm sizes (default: 3 6 15)")
     parser.add_argument("--seeds", type=int, default=3, help="missions per swarm size (default: 3)")
-    parser.add_argument("--policies", choices=("shipped", "double"), default="shipped", help="policies to run (default: shipped)")
-    parser.add_argument("--decision-period", type=float, default=MissionConfig().decision_period, help="decision clock period, s (default: the mission default)")
+    parser.add_argument(
+        "--policies", choices=("shipped", "double"), default="shipped", help="policies to run (default: shipped)"
+    )
+    parser.add_argument(
+        "--decision-period",
+        type=float,
+        default=MissionConfig().decision_period,
+        help="decision clock period, s (default: the mission default)",
+    )
     args = parser.parse_args()
     try:
         pair = policies(args.policies)

@@ -1,8 +1,9 @@
 """cadqn-sb3: CA-DQN for decentralised swarm search and neutralisation, on Stable-Baselines3.
 
 Importing the package registers ``CADQN-Conflict-v0``, ``CADQN-ConflictFree-v0`` and
-``CADQN-Mission-v0`` (one robot of the swarm mission) with Gymnasium. The swarm runtime (:mod:`cadqn_sb3.runtime`) needs numpy only, so
-registration is skipped where Gymnasium is not installed (e.g. on a robot computer).
+``CADQN-Mission-v0`` (one robot of the swarm mission) with Gymnasium. The swarm runtime
+(:mod:`cadqn_sb3.runtime`) needs numpy only, so registration is skipped where Gymnasium
+is not installed (e.g. on a robot computer).
 """
 
 from pathlib import Path

@@ -56,10 +56,14 @@ def _check_name(path: Path, what: str) -> None:
     """Refuse a name, or a temporary name beside it, longer than :data:`NAME_MAX` bytes."""
     size = len(os.fsencode(path.name))
     if size > NAME_MAX:
-        raise ValueError(f"{what} file name {path.name[:40]!r}... is {size} bytes, more than the {NAME_MAX} a file name may have")
+        raise ValueError(
+            f"{what} file name {path.name[:40]!r}... is {size} bytes, more than the {NAME_MAX} a file name may have"
+        )
     prefix, suffix = _temp_affixes(path)
     if len(os.fsencode(prefix + suffix)) + _RANDOM_CHARS > NAME_MAX:
-        raise ValueError(f"{what} suffix {path.suffix[:40]!r}... is too long for the temporary name beside it ({NAME_MAX} bytes at most)")
+        raise ValueError(
+            f"{what} suffix {path.suffix[:40]!r}... is too long for the temporary name beside it ({NAME_MAX} bytes at most)"
+        )
 
 
 def _probe(folder: Path) -> None:
@@ -84,7 +88,9 @@ def _writable_ancestor(path: Path, what: str, create_folders: bool = True) -> No
     try:
         _probe(ancestor)
     except OSError as err:
-        raise ValueError(f"{what} {str(path)!r} cannot be written: folder {str(ancestor)!r} is not writable ({err.strerror})") from None
+        raise ValueError(
+            f"{what} {str(path)!r} cannot be written: folder {str(ancestor)!r} is not writable ({err.strerror})"
+        ) from None
 
 
 def check_output(path: str | Path | None, option: str, *, create_folders: bool = True) -> Path | None:
@@ -189,7 +195,7 @@ def _atomic_paths(paths: list[Path]) -> Iterator[list[Path]]:
         for tmp in temps:
             os.chmod(tmp, mode)
             _fsync(tmp)
-        for tmp, path in zip(temps, paths):
+        for tmp, path in zip(temps, paths, strict=True):
             os.replace(tmp, path)
         for folder in dict.fromkeys(path.parent for path in paths):
             _fsync_folder(folder)
@@ -219,7 +225,7 @@ def write_files(files: dict[Path, bytes]) -> None:
     """Write several files atomically: all temporaries first, then the renames in order
     (dicts keep insertion order: put the file that refers to the others last)."""
     with _atomic_paths([Path(p) for p in files]) as temps:
-        for tmp, data in zip(temps, files.values()):
+        for tmp, data in zip(temps, files.values(), strict=True):
             tmp.write_bytes(data)
 
 

@@ -114,7 +114,9 @@ def _python_tag(loader, suffix: str, node):
             try:
                 return {str(k): v for k, v in items[0]}
             except (TypeError, ValueError):
-                raise yaml.constructor.ConstructorError(None, None, "an OrderedDict must be a list of key-value pairs", node.start_mark) from None
+                raise yaml.constructor.ConstructorError(
+                    None, None, "an OrderedDict must be a list of key-value pairs", node.start_mark
+                ) from None
         return list(items)
     if isinstance(node, yaml.MappingNode):
         return {str(k): v for k, v in loader.construct_mapping(node, deep=True).items()}
@@ -131,7 +133,7 @@ def yaml_loader() -> type:
     class ZooSafeLoader(yaml.SafeLoader):
         """A ``SafeLoader`` for rl-zoo's files; see :func:`yaml_loader`."""
 
-        def compose_node(self, parent, index):  # noqa: D102 - PyYAML hook
+        def compose_node(self, parent, index):  # PyYAML hook
             if self.check_event(yaml.AliasEvent):
                 raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed", self.peek_event().start_mark)
             return super().compose_node(parent, index)
@@ -147,7 +149,7 @@ def read_yaml(path: str | Path, limit: int = MAX_YAML_BYTES) -> Any:
 
     text = read_text(path, limit)
     try:
-        return yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=yaml_loader())  # a SafeLoader subclass
     except (yaml.YAMLError, RecursionError) as err:
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise UnsafeFileError(f"{path} is not plain YAML ({first})") from None
@@ -194,7 +196,9 @@ def _npz_arrays(path: str | Path, archive: zipfile.ZipFile, max_bytes: int) -> d
             raise UnsafeFileError(f"{path}: the archive's members must be distinct .npy arrays, got {names[:10]}")
         declared = sum(i.file_size for i in infos)
         if declared > max_bytes:
-            raise UnsafeFileError(f"{path}: the archive declares {declared} bytes of arrays, more than the {max_bytes} allowed")
+            raise UnsafeFileError(
+                f"{path}: the archive declares {declared} bytes of arrays, more than the {max_bytes} allowed"
+            )
         arrays = {}
         for info in infos:
             key = info.filename.removesuffix(".npy")
@@ -204,7 +208,10 @@ def _npz_arrays(path: str | Path, archive: zipfile.ZipFile, max_bytes: int) -> d
             if dtype.hasobject:
                 raise UnsafeFileError(f"{path}: {key}: cannot be read without unpickling (an object array)")
             if math.prod(shape) * dtype.itemsize > info.file_size - header:
-                raise UnsafeFileError(f"{path}: {key}: its header declares shape {shape} of {dtype}, more data than the member's {info.file_size} bytes")
+                raise UnsafeFileError(
+                    f"{path}: {key}: its header declares shape {shape} of {dtype}, more data than the member's "
+                    f"{info.file_size} bytes"
+                )
             with archive.open(info) as member:
                 arrays[key] = np.lib.format.read_array(member, allow_pickle=False)
         return arrays

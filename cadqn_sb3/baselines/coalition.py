@@ -113,7 +113,9 @@ class CoalitionPlanner:
 
     def diagnostics(self) -> dict:
         """Messages by kind and the coalitions formed."""
-        return {f"messages_{kind}": count for kind, count in self.message_counts.items()} | {"coalitions": len(self.coalitions)}
+        return {f"messages_{kind}": count for kind, count in self.message_counts.items()} | {
+            "coalitions": len(self.coalitions)
+        }
 
     def _hears(self, sender: int, robots: np.ndarray) -> np.ndarray:
         """``(N,)`` bool: which robots receive a broadcast from ``sender`` (itself included)."""

@@ -31,7 +31,8 @@ def _needs(command: str, err: ModuleNotFoundError) -> MissingDependency:
         raise err
     return MissingDependency(
         f"cadqn {command}: error: needs {err.name.split('.')[0]}, which is not installed here (the robot-side "
-        f"install, numpy, scipy, safetensors and filelock, runs mission and study); install cadqn-sb3 with its dependencies for {command}"
+        "install, numpy, scipy, safetensors and filelock, runs mission and study); install cadqn-sb3 with its dependencies "
+        f"for {command}"
     )
 
 

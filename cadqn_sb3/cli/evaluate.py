@@ -8,8 +8,14 @@ from pathlib import Path
 from cadqn_sb3.cli.args import CliError, add_trust_checkpoint, int_in, policy_files, seed
 from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.files import check_outputs, write_text
-from cadqn_sb3.training.evaluation import MASKED_COUNTS, ROBOT_COUNTS, evaluate_actor, evaluation_report, load_checkpoint, score_table
-
+from cadqn_sb3.training.evaluation import (
+    MASKED_COUNTS,
+    ROBOT_COUNTS,
+    evaluate_actor,
+    evaluation_report,
+    load_checkpoint,
+    score_table,
+)
 
 #: Most instances per setting (100 x the paper's 10,000).
 MAX_EPISODES = 1_000_000
@@ -25,12 +31,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "and report collision-free rate, solved rate, mean return and mean gap to the exact optimum "
         "(conflict game), or reach rate and path length over the shortest path (conflict-free game).",
     )
-    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint or an exported policy .safetensors (or a legacy .json)")
-    p.add_argument("--episodes", type=int_in(1, MAX_EPISODES), default=10_000,
-                   help=f"instances per robot count, at most {MAX_EPISODES} (default: 10000)")
-    p.add_argument("--robots", type=int_in(2, 4), nargs="+", default=None, help="robot counts, each 2..4, conflict game only (default: 2 3 4)")
-    p.add_argument("--masked", type=int_in(0, MAX_MASKED), nargs="+", default=None,
-                   help=f"masked nodes, each 0..{MAX_MASKED}, conflict-free game only (default: 0 2)")
+    p.add_argument(
+        "checkpoint", type=Path, help="an SB3 .zip checkpoint or an exported policy .safetensors (or a legacy .json)"
+    )
+    p.add_argument(
+        "--episodes",
+        type=int_in(1, MAX_EPISODES),
+        default=10_000,
+        help=f"instances per robot count, at most {MAX_EPISODES} (default: 10000)",
+    )
+    p.add_argument(
+        "--robots",
+        type=int_in(2, 4),
+        nargs="+",
+        default=None,
+        help="robot counts, each 2..4, conflict game only (default: 2 3 4)",
+    )
+    p.add_argument(
+        "--masked",
+        type=int_in(0, MAX_MASKED),
+        nargs="+",
+        default=None,
+        help=f"masked nodes, each 0..{MAX_MASKED}, conflict-free game only (default: 0 2)",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed of the instance draws, >= 0 (default: 0)")
     p.add_argument("--game", choices=("conflict", "conflict_free"), help="fail unless the checkpoint is for this game")
     p.add_argument("--obs-mode", choices=("paper", "extended"), help="fail unless the checkpoint reads this observation")
@@ -52,7 +75,9 @@ def load_actor(path: Path, trust: bool = False):
 
 
 def run(args: argparse.Namespace) -> int:
-    inputs = [("CHECKPOINT", args.checkpoint)] if args.checkpoint.suffix == ".zip" else policy_files("CHECKPOINT", args.checkpoint)
+    inputs = (
+        [("CHECKPOINT", args.checkpoint)] if args.checkpoint.suffix == ".zip" else policy_files("CHECKPOINT", args.checkpoint)
+    )
     check_outputs((("--json", args.json),), inputs)
     actor = load_actor(args.checkpoint, args.trust_checkpoint)
     if args.game and actor.game != args.game:
@@ -60,9 +85,14 @@ def run(args: argparse.Namespace) -> int:
     if args.obs_mode and actor.obs_mode != args.obs_mode:
         raise CliError(f"{args.checkpoint} reads the {actor.obs_mode} observation, not {args.obs_mode}")
     if actor.game == "conflict" and args.masked is not None:
-        raise CliError(f"--masked: {args.checkpoint} is a conflict policy; --masked is for conflict-free policies (use --robots)")
+        raise CliError(
+            f"--masked: {args.checkpoint} is a conflict policy; --masked is for conflict-free policies (use --robots)"
+        )
     if actor.game == "conflict_free" and args.robots is not None:
-        raise CliError(f"--robots: {args.checkpoint} is a conflict-free policy (one robot); --robots is for conflict policies (use --masked)")
+        raise CliError(
+            f"--robots: {args.checkpoint} is a conflict-free policy (one robot); "
+            "--robots is for conflict policies (use --masked)"
+        )
     robots, masked = args.robots or ROBOT_COUNTS, args.masked if args.masked is not None else MASKED_COUNTS
     act = actor.act if hasattr(actor, "act") else actor
     scores = evaluate_actor(act, actor.game, args.episodes, args.seed, robots, masked)

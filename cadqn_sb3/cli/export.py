@@ -20,7 +20,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "Given a policy .json of the legacy .json + .npz format instead, rewrites it as "
         "POLICY.safetensors with the same weights.",
     )
-    p.add_argument("checkpoint", type=Path, help="an SB3 .zip checkpoint of a CA-DQN policy (e.g. as rl-zoo writes it), or a legacy policy .json to convert")
+    p.add_argument(
+        "checkpoint",
+        type=Path,
+        help="an SB3 .zip checkpoint of a CA-DQN policy (e.g. as rl-zoo writes it), or a legacy policy .json to convert",
+    )
     p.add_argument(
         "-o",
         "--output",
@@ -32,8 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--onnx",
         action="store_true",
-        help="also write OUTPUT.onnx (input network_input, output raw q_values), checked with onnxruntime "
-        "(default: off)",
+        help="also write OUTPUT.onnx (input network_input, output raw q_values), checked with onnxruntime (default: off)",
     )
     add_trust_checkpoint(p)
     p.set_defaults(handler=run)

@@ -22,17 +22,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/games"), help="folder for the PNGs (default: out/games)")
     p.add_argument("--seed", type=seed, default=0, help="episode seed, >= 0 (default: 0)")
     p.add_argument("--n-robots", type=int, default=3, choices=(2, 3, 4), help="robots in the conflict game (default: 3)")
-    p.add_argument("--masked", type=int_in(0, 23), default=3, help="masked nodes in the 5 x 5 conflict-free game, 0..23 (default: 3)")
+    p.add_argument(
+        "--masked", type=int_in(0, 23), default=3, help="masked nodes in the 5 x 5 conflict-free game, 0..23 (default: 3)"
+    )
     p.set_defaults(handler=run)
 
 
 def _episode(env: gym.Env, seed: int, choose) -> list[np.ndarray]:
-    obs, _ = env.reset(seed=seed)
+    env.reset(seed=seed)
     frames = [env.unwrapped.render_rgb()]
     print(env.unwrapped.render_ansi())
     done = False
     while not done:
-        obs, reward, terminated, truncated, info = env.step(choose(env.unwrapped))
+        _, reward, terminated, truncated, _ = env.step(choose(env.unwrapped))
         print(env.unwrapped.render_ansi(), f"reward {reward:+.1f}\n")
         frames.append(env.unwrapped.render_rgb())
         done = terminated or truncated

@@ -63,22 +63,72 @@ MISSION_OPTIONS = (
     ("--cluster-radius", "cluster_radius", {"type": float}, "cluster radius, m"),
     ("--r-global", "r_global", {"type": float}, "global (target) sensor radius, m"),
     ("--r-local", "r_local", {"type": float}, "local (neighbour) sensor radius, m"),
-    ("--swarm-radius", "swarm_radius", {"type": float}, "half side of the swarm box around the HALE, m (default: 15: a 30 x 30 m box)"),
+    (
+        "--swarm-radius",
+        "swarm_radius",
+        {"type": float},
+        "half side of the swarm box around the HALE, m (default: 15: a 30 x 30 m box)",
+    ),
     ("--grid-size", "grid_size", {"type": int}, "context grid nodes per side, >= 2"),
     ("--time-limit", "time_limit", {"type": float}, "mission time limit, s"),
     ("--decision-period", "decision_period", {"type": float}, "decision clock period, s"),
     ("--safety-distance", "safety_distance", {"type": float}, "robots closer than this count as a collision, m"),
-    ("--noise", "noise", {"type": float}, "target position noise std at the edge of the sensor range, m; shrinks with distance"),
+    (
+        "--noise",
+        "noise",
+        {"type": float},
+        "target position noise std at the edge of the sensor range, m; shrinks with distance",
+    ),
     ("--miss-prob", "miss_prob", {"type": float}, "probability a target in range is missed by one sensor reading, 0..<1"),
     ("--search", "search", {"choices": SEARCH_RULES}, "search rule: coverage sweep, or the paper's spread-from-neighbours"),
-    ("--search-speed", "search_speed", {"type": float}, "pace at which the searching swarm advances along the coverage sweep, m/s"),
-    ("--planner", "planner", {"choices": tuple(PLANNER_FACTORIES)}, "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots broadcast messages)"),
-    ("--right-of-way", "right_of_way", {"choices": RIGHT_OF_WAY}, "whom a CA-DQN robot gives way to: off-board neighbours only (board mates left to the conflict policy, the paper's mechanism); mutual: also board mates it does not picture on the same board; or all sensed neighbours (fewest close approaches; slower)"),
-    ("--handover", "handover", {"type": _on_off, "metavar": "on|off"}, "a CA-DQN move onto a grid node starts only once the robot there has left it (how the grid plan is executed; it changes no decision); off, every move starts on the decision clock as the conflict game assumes (default: on)"),
-    ("--safety", "safety", {"type": _on_off, "metavar": "on|off"}, "geometric safety layer, a deployment last resort the paper does not have; off, the collisions counted are the planner's own (default: on)"),
-    ("--comm-range", "comm_range", {"type": float}, "broadcast range of the coalition planner's messages, m (default: unlimited)"),
+    (
+        "--search-speed",
+        "search_speed",
+        {"type": float},
+        "pace at which the searching swarm advances along the coverage sweep, m/s",
+    ),
+    (
+        "--planner",
+        "planner",
+        {"choices": tuple(PLANNER_FACTORIES)},
+        "decision layer: cadqn (the CA-DQN policies, no messages) or coalition (the coalition-formation baseline; its robots "
+        "broadcast messages)",
+    ),
+    (
+        "--right-of-way",
+        "right_of_way",
+        {"choices": RIGHT_OF_WAY},
+        "whom a CA-DQN robot gives way to: off-board neighbours only (board mates left to the conflict policy, the paper's "
+        "mechanism); mutual: also board mates it does not picture on the same board; or all sensed neighbours (fewest close "
+        "approaches; slower)",
+    ),
+    (
+        "--handover",
+        "handover",
+        {"type": _on_off, "metavar": "on|off"},
+        "a CA-DQN move onto a grid node starts only once the robot there has left it (how the grid plan is executed; it "
+        "changes no decision); off, every move starts on the decision clock as the conflict game assumes (default: on)",
+    ),
+    (
+        "--safety",
+        "safety",
+        {"type": _on_off, "metavar": "on|off"},
+        "geometric safety layer, a deployment last resort the paper does not have; off, the collisions counted are the "
+        "planner's own (default: on)",
+    ),
+    (
+        "--comm-range",
+        "comm_range",
+        {"type": float},
+        "broadcast range of the coalition planner's messages, m (default: unlimited)",
+    ),
     ("--comm-loss", "comm_loss", {"type": float}, "probability a coalition broadcast is lost for one receiver, 0..<1"),
-    ("--fail", "fail", {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"}, "disable robot ROBOT (0-based) at time T s; repeatable (default: none)"),
+    (
+        "--fail",
+        "fail",
+        {"type": _fail_spec, "action": "append", "metavar": "ROBOT@T"},
+        "disable robot ROBOT (0-based) at time T s; repeatable (default: none)",
+    ),
 )
 #: The documented upper bounds (runtime.limits) shown in --help.
 BOUNDS = {
@@ -115,15 +165,35 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         p.add_argument(option, dest=field, default=[] if field == "fail" else default, help=help_text, **kwargs)
     p.add_argument("--seed", type=seed, default=0, help="mission seed: layout, starts, sensor noise; >= 0 (default: 0)")
     p.add_argument(
-        "--conflict-policy", default=None, metavar="paper|extended|PATH",
+        "--conflict-policy",
+        default=None,
+        metavar="paper|extended|PATH",
         help="conflict policy: a shipped one (paper: 12-number input, extended: 12 numbers + mask, paper-dqn: the "
         "12-number DQN before its fine-tune) or an exported policy .json (default: extended)",
     )
-    p.add_argument("--free-policy", default=None, metavar="default|PATH", help="conflict-free policy: the shipped one or an exported policy .json (default: default)")
+    p.add_argument(
+        "--free-policy",
+        default=None,
+        metavar="default|PATH",
+        help="conflict-free policy: the shipped one or an exported policy .json (default: default)",
+    )
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the mission summary as JSON (default: none)")
     p.add_argument("--png", type=Path, default=None, metavar="PATH", help="write the trajectory picture (default: none)")
-    p.add_argument("--gif", type=Path, default=None, metavar="PATH", help="write an animation of the mission; needs pillow (default: none)")
-    p.add_argument("--trace", type=Path, default=None, metavar="PATH", help="write the trace (.npz: t, robots, headings, alive, hale, area, swarm_radius, targets, need every 0.1 s) (default: none)")
+    p.add_argument(
+        "--gif",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="write an animation of the mission; needs pillow (default: none)",
+    )
+    p.add_argument(
+        "--trace",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="write the trace (.npz: t, robots, headings, alive, hale, area, swarm_radius, targets, need every 0.1 s) "
+        "(default: none)",
+    )
     p.add_argument("--frames", type=int_in(1, 2000), default=200, help="most frames in the --gif, 1..2000 (default: 200)")
     p.set_defaults(handler=run)
 
@@ -142,7 +212,7 @@ def name_option(message: str) -> str:
     """Put the option's name in place of the config field's at the head of ``message``."""
     field = message.split(" ", 1)[0].rstrip(":")
     if field in OPTIONS:
-        return OPTIONS[field] + message[len(field):]
+        return OPTIONS[field] + message[len(field) :]
     return message
 
 
@@ -153,13 +223,31 @@ def summary_lines(result: MissionResult) -> list[str]:
     done = f"{s['completion_time_s']:.1f} s" if result.success else f"not completed in {result.config.time_limit:g} s"
     times = ", ".join("-" if t is None else f"{t:.1f}" for t in s["neutralised_at_s"])
     return [
-        f"mission: {result.config.n_robots} robots, {result.config.n_targets} targets ({result.config.n_mrt} MRT), seed {result.seed}, planner {result.config.planner}",
+        f"mission: {result.config.n_robots} robots, {result.config.n_targets} targets ({result.config.n_mrt} MRT), seed "
+        f"{result.seed}, planner {result.config.planner}",
         f"success: {result.success} ({done}); neutralised {s['targets_neutralised']}/{s['n_targets']}",
-        f"collisions (pairs closer than {result.config.safety_distance:g} m, safety layer {'on' if result.config.safety else 'off'}): {result.collisions}; closest approach {result.min_separation:.2f} m",
-        f"safety interventions: {result.interventions} robot-steps, {100 * result.intervention_share:.1f} % ({result.deflections} turned, {result.slowdowns} slowed)",
-        *([f"handover holds: {result.handover_holds} robot-steps, {100 * result.handover_share:.1f} % (moves waiting for their node to be vacated)"] if result.config.handover and result.config.planner in USES_POLICIES else []),
-        f"inside the swarm box: {s.get('box_violations', 0)} robot-steps over it by > 1 m; inside the area: {s.get('area_violations', 0)} robot-steps outside",
-        *([f"state agreement on boards ({d['board_pairs']} pairs): nodes {_pct(d['state_agreement_nodes'])}, goal signs {_pct(d['state_agreement_signs'])}, same board {_pct(d['state_agreement_boards'])}"] if "board_pairs" in d else []),
+        f"collisions (pairs closer than {result.config.safety_distance:g} m, safety layer "
+        f"{'on' if result.config.safety else 'off'}): {result.collisions}; closest approach {result.min_separation:.2f} m",
+        f"safety interventions: {result.interventions} robot-steps, {100 * result.intervention_share:.1f} % "
+        f"({result.deflections} turned, {result.slowdowns} slowed)",
+        *(
+            [
+                f"handover holds: {result.handover_holds} robot-steps, {100 * result.handover_share:.1f} % (moves waiting for "
+                "their node to be vacated)"
+            ]
+            if result.config.handover and result.config.planner in USES_POLICIES
+            else []
+        ),
+        f"inside the swarm box: {s.get('box_violations', 0)} robot-steps over it by > 1 m; inside the area: "
+        f"{s.get('area_violations', 0)} robot-steps outside",
+        *(
+            [
+                f"state agreement on boards ({d['board_pairs']} pairs): nodes {_pct(d['state_agreement_nodes'])}, goal signs "
+                f"{_pct(d['state_agreement_signs'])}, same board {_pct(d['state_agreement_boards'])}"
+            ]
+            if "board_pairs" in d
+            else []
+        ),
         f"distance travelled: {s['total_distance_m']:.0f} m in all ({', '.join(f'{d:.0f}' for d in result.distance)})",
         f"decisions: {result.decisions} ({d.get('conflict_decisions', 0)} in conflict scenarios); messages: {result.messages}",
         f"neutralisation times (s, by target): {times}",
@@ -178,13 +266,19 @@ def run(args: argparse.Namespace) -> int:
         policy_files("--conflict-policy", args.conflict_policy) + policy_files("--free-policy", args.free_policy),
         create_folders=False,
     )
-    for option, path, package in (("--png", args.png, "matplotlib"), ("--gif", args.gif, "matplotlib"), ("--gif", args.gif, "PIL")):
+    for option, path, package in (
+        ("--png", args.png, "matplotlib"),
+        ("--gif", args.gif, "matplotlib"),
+        ("--gif", args.gif, "PIL"),
+    ):
         if path is not None and importlib.util.find_spec(package) is None:
             raise CliError(f"{option} needs {package}, which is not installed (pip install {PIP_NAMES[package]})")
     if config.planner not in USES_POLICIES:
         for option, value in (("--conflict-policy", args.conflict_policy), ("--free-policy", args.free_policy)):
             if value is not None:
-                raise CliError(f"{option}: the {config.planner} planner uses no CA-DQN policy; drop {option} or use --planner cadqn")
+                raise CliError(
+                    f"{option}: the {config.planner} planner uses no CA-DQN policy; drop {option} or use --planner cadqn"
+                )
     conflict_policy, free_policy = args.conflict_policy or "extended", args.free_policy or "default"
     if conflict_policy not in aliases("conflict") and not Path(conflict_policy).exists():
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {conflict_policy!r}")

@@ -60,23 +60,95 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("name", choices=sorted(STUDIES), metavar="NAME", help=f"the study: {', '.join(STUDIES)}")
-    p.add_argument("--runs", type=int_in(1, MAX_RUNS), default=None, metavar="N", help=f"runs per setting (default: the paper's count, listed below; at most {MAX_RUNS})")
-    p.add_argument("--robots", type=positive_int, nargs="+", default=None, metavar="N",
-                   help="swarm sizes to sweep, or the one swarm size of mrt_share / sensing_radius, or the robot counts "
-                        "(2..4) of conflict_collisions (default: the paper's: 3..15, 6, 2 3 4)")
-    p.add_argument("--seed", type=seed, default=0, help="study seed, >= 0; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)")
-    p.add_argument("--executor", choices=("local", "ray"), default="local", help="where the missions run: local (a process pool of --workers) or ray (Ray tasks; needs the [cluster] extra) (default: local)")
-    p.add_argument("--address", default=None, metavar="ADDR", help="with --executor ray: the Ray cluster to use, e.g. auto or ray://HEAD:10001 (default: a local Ray on --workers CPUs)")
-    p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=min(os.cpu_count() or 1, MAX_WORKERS), metavar="N", help=f"worker processes (default: {min(os.cpu_count() or 1, MAX_WORKERS)}, the machine's cores; at most {MAX_WORKERS})")
-    p.add_argument("--out", type=Path, default=Path("out/studies"), metavar="DIR", help="folder for the CSV tables and the PNG (default: out/studies)")
-    p.add_argument("--targets", type=positive_int, default=None, metavar="M", help="targets per mission (default: the study's, 15)")
-    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="mission time limit, s (default: the study's: 1200 at 200x200 m, 600 or 300 at 90x90 m)")
-    p.add_argument("--area", type=float, nargs=2, metavar=("W", "H"), default=None, help="search area width and height, m (default: the study's, 200 200 or 90 90)")
-    p.add_argument("--conflict-policy", default=None, metavar="paper|extended|PATH",
-                   help="conflict policy: shipped (paper, extended, paper-dqn) or an exported .json "
-                   "(default: extended; conflict_collisions: paper and extended)")
-    p.add_argument("--free-policy", default="default", metavar="default|PATH", help="conflict-free policy: the shipped one or an exported .json (default: default)")
-    p.add_argument("--configs", type=int_in(1, 100_000), default=None, metavar="N", help="config_sweep: random configurations to draw, refused ones included (default: 200)")
+    p.add_argument(
+        "--runs",
+        type=int_in(1, MAX_RUNS),
+        default=None,
+        metavar="N",
+        help=f"runs per setting (default: the paper's count, listed below; at most {MAX_RUNS})",
+    )
+    p.add_argument(
+        "--robots",
+        type=positive_int,
+        nargs="+",
+        default=None,
+        metavar="N",
+        help="swarm sizes to sweep, or the one swarm size of mrt_share / sensing_radius, or the robot counts "
+        "(2..4) of conflict_collisions (default: the paper's: 3..15, 6, 2 3 4)",
+    )
+    p.add_argument(
+        "--seed",
+        type=seed,
+        default=0,
+        help="study seed, >= 0; run k of every setting uses the mission seed drawn from (seed, k) (default: 0)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="where the missions run: local (a process pool of --workers) or ray (Ray tasks; needs the [cluster] extra) "
+        "(default: local)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="with --executor ray: the Ray cluster to use, e.g. auto or ray://HEAD:10001 "
+        "(default: a local Ray on --workers CPUs)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int_in(1, MAX_WORKERS),
+        default=min(os.cpu_count() or 1, MAX_WORKERS),
+        metavar="N",
+        help=f"worker processes (default: {min(os.cpu_count() or 1, MAX_WORKERS)}, the machine's cores; "
+        f"at most {MAX_WORKERS})",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/studies"),
+        metavar="DIR",
+        help="folder for the CSV tables and the PNG (default: out/studies)",
+    )
+    p.add_argument(
+        "--targets", type=positive_int, default=None, metavar="M", help="targets per mission (default: the study's, 15)"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="mission time limit, s (default: the study's: 1200 at 200x200 m, 600 or 300 at 90x90 m)",
+    )
+    p.add_argument(
+        "--area",
+        type=float,
+        nargs=2,
+        metavar=("W", "H"),
+        default=None,
+        help="search area width and height, m (default: the study's, 200 200 or 90 90)",
+    )
+    p.add_argument(
+        "--conflict-policy",
+        default=None,
+        metavar="paper|extended|PATH",
+        help="conflict policy: shipped (paper, extended, paper-dqn) or an exported .json "
+        "(default: extended; conflict_collisions: paper and extended)",
+    )
+    p.add_argument(
+        "--free-policy",
+        default="default",
+        metavar="default|PATH",
+        help="conflict-free policy: the shipped one or an exported .json (default: default)",
+    )
+    p.add_argument(
+        "--configs",
+        type=int_in(1, 100_000),
+        default=None,
+        metavar="N",
+        help="config_sweep: random configurations to draw, refused ones included (default: 200)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a bar on stderr)")
     p.set_defaults(handler=run)
 
@@ -116,7 +188,12 @@ def _conflict_study(study: ConflictStudy, args: argparse.Namespace) -> ConflictS
 
 
 def _config_sweep(study: ConfigSweep, args: argparse.Namespace) -> ConfigSweep:
-    for option, value in (("--robots", args.robots), ("--targets", args.targets), ("--time-limit", args.time_limit), ("--area", args.area)):
+    for option, value in (
+        ("--robots", args.robots),
+        ("--targets", args.targets),
+        ("--time-limit", args.time_limit),
+        ("--area", args.area),
+    ):
         if value is not None:
             raise CliError(f"{option}: {study.name} draws every setting of each configuration itself; drop {option}")
     return replace(study, n_configs=args.configs if args.configs is not None else study.n_configs)
@@ -133,7 +210,11 @@ def configure(args: argparse.Namespace) -> tuple[Study, partial]:
         raise CliError(f"--configs: only config_sweep draws configurations; drop --configs for {study.name}")
     if isinstance(study, ConfigSweep):
         study = _config_sweep(study, args)
-    elif args.conflict_policy is not None and args.conflict_policy not in aliases("conflict") and not Path(args.conflict_policy).exists():
+    elif (
+        args.conflict_policy is not None
+        and args.conflict_policy not in aliases("conflict")
+        and not Path(args.conflict_policy).exists()
+    ):
         raise CliError(f"--conflict-policy: expected paper, extended or an existing policy path, got {args.conflict_policy!r}")
     if not isinstance(study, ConfigSweep):
         study = _mission_study(study, args)
@@ -159,8 +240,17 @@ def run(args: argparse.Namespace) -> int:
         from cadqn_sb3.studies.ray_pool import check_reachable
 
         check_reachable(args.address)  # before any file is written
-    output = run_study(study, runs, args.seed, args.out, args.workers, loader, progress=not args.no_progress,
-                       executor=args.executor, address=args.address)
+    output = run_study(
+        study,
+        runs,
+        args.seed,
+        args.out,
+        args.workers,
+        loader,
+        progress=not args.no_progress,
+        executor=args.executor,
+        address=args.address,
+    )
     print(f"{study.name}: {output.ran} runs now, {output.resumed} found done; {runs} runs per setting, seed {args.seed}")
     for row in read_rows(output.summary):
         print("  " + ", ".join(f"{k}={_short(v)}" for k, v in row.items()))

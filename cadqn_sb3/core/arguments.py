@@ -7,7 +7,7 @@ import argparse
 class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line on stderr and exit code 2."""
 
-    def error(self, message: str):  # noqa: D102 - argparse hook
+    def error(self, message: str):  # argparse hook
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

@@ -28,12 +28,7 @@ def collision_pairs(before: Positions, after: Positions) -> list[tuple[int, int]
     """
     b, a = _keys(before), _keys(after)
     n = len(b)
-    return [
-        (i, j)
-        for i in range(n)
-        for j in range(i + 1, n)
-        if a[i] == a[j] or (a[i] == b[j] and a[j] == b[i])
-    ]
+    return [(i, j) for i in range(n) for j in range(i + 1, n) if a[i] == a[j] or (a[i] == b[j] and a[j] == b[i])]
 
 
 def has_collision(before: Positions, after: Positions) -> bool:

@@ -58,9 +58,7 @@ def _own_row(table: list[list], slot: int, own_signs: list) -> list:
     return [*own_signs, 1] + [v for i in range(1, 4) for v in table[(slot + i) % 4]]
 
 
-def conflict_states(
-    positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray = (0, 0)
-) -> np.ndarray:
+def conflict_states(positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray = (0, 0)) -> np.ndarray:
     """The 12-number conflict state of every robot, as an ``(n, 12)`` float32 array.
 
     :param positions: ``(n, 2)`` node coordinates of the robots; robots outside the 2x2

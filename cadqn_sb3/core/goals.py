@@ -16,7 +16,9 @@ import numpy as np
 from cadqn_sb3.core.encoding import CLOCKWISE
 
 
-def distinct_targets(positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray, ids: np.ndarray) -> np.ndarray:
+def distinct_targets(
+    positions: np.ndarray, targets: np.ndarray, origin: tuple[int, int] | np.ndarray, ids: np.ndarray
+) -> np.ndarray:
     """``(n, 2)`` targets whose goal nodes on the board at ``origin`` are distinct.
 
     A goal node only one robot has stays its; of the robots sharing one, the nearest to
@@ -41,19 +43,31 @@ def distinct_goals(positions: list, targets: list, origin: tuple[int, int] | np.
     targets, each one replaced a board node ``(x, y)`` of ints."""
     ox, oy = origin
     x1, y1 = ox + 1, oy + 1
-    goals = [(int(min(max(x, ox), x1)), int(min(max(y, oy), y1))) for x, y in targets]  # each clipped onto the board (as np.clip)
+    goals = [
+        (int(min(max(x, ox), x1)), int(min(max(y, oy), y1))) for x, y in targets
+    ]  # each clipped onto the board (as np.clip)
     out = list(targets)
     if len(set(goals)) == len(goals):
         return out
     taken = {g for g in goals if goals.count(g) == 1}
     # the robots sharing a goal node, nearest it first (L1, then the lower id)
-    shared = sorted([(abs(g[0] - int(p[0])) + abs(g[1] - int(p[1])), int(i), r) for r, (g, p, i) in enumerate(zip(goals, positions, ids)) if g not in taken])
+    shared = sorted(
+        [
+            (abs(g[0] - int(p[0])) + abs(g[1] - int(p[1])), int(i), r)
+            for r, (g, p, i) in enumerate(zip(goals, positions, ids, strict=False))
+            if g not in taken
+        ]
+    )
     board = [(int(ox + dx), int(oy + dy)) for dx, dy in _CLOCKWISE]
     for _, _, r in shared:
         goal = goals[r]
         if goal in taken:  # the free node nearest its target, then nearest the robot, then first clockwise
             (tx, ty), (px, py) = targets[r], positions[r]
-            free = [(_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y)) for c, (x, y) in enumerate(board) if (x, y) not in taken]
+            free = [
+                (_length(tx - x, ty - y), abs(px - x) + abs(py - y), c, (x, y))
+                for c, (x, y) in enumerate(board)
+                if (x, y) not in taken
+            ]
             if free:  # none only with five robots on the board (after a collision)
                 goal = out[r] = min(free)[3]
         taken.add(goal)

@@ -40,7 +40,7 @@ NODE_MASK.setflags(write=False)
 
 def apply_joint_action(config: Config, actions: tuple[int, ...]) -> Config:
     """Configuration after every robot plays its action; a move off the board is a STAY."""
-    return tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(config, actions))
+    return tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(config, actions, strict=False))
 
 
 def collides(config: Config, nxt: Config) -> bool:

@@ -1,6 +1,7 @@
 """``CADQN-Conflict-v0``: the single-agent Gymnasium view of the conflict game that SB3 trains on."""
 
 from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -72,7 +73,7 @@ class ConflictEnv(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 2}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "rgb_array"], "render_fps": 2}
 
     def __init__(self, n_robots: int | Sequence[int] = 2, obs_mode: str = "paper", render_mode: str | None = None):
         if np.isscalar(n_robots):

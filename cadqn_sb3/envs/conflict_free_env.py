@@ -1,6 +1,7 @@
 """``CADQN-ConflictFree-v0``: one robot, a target and masked nodes on the context grid."""
 
 from collections import deque
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -107,13 +108,15 @@ class ConflictFreeEnv(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
     def __init__(self, grid_size: int | tuple[int, int] = 5, n_masked: int = 0, render_mode: str | None = None):
         self.width, self.height = check_grid_size(grid_size)
         free = self.width * self.height - 2
         if isinstance(n_masked, bool) or not isinstance(n_masked, (int, np.integer)) or not 0 <= n_masked <= free:
-            raise ValueError(f"n_masked must be an integer in 0..{free} for a {self.width}x{self.height} grid, got {n_masked!r}")
+            raise ValueError(
+                f"n_masked must be an integer in 0..{free} for a {self.width}x{self.height} grid, got {n_masked!r}"
+            )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.n_masked = int(n_masked)

@@ -1,7 +1,7 @@
 """The conflict game as a multi-agent (PettingZoo ``ParallelEnv``) core."""
 
 from functools import lru_cache
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -31,7 +31,10 @@ def check_options(options: object, valid: tuple[str, ...]) -> dict:
 def check_instance(instance: object) -> ConflictInstance:
     """``instance`` if it is a :class:`ConflictInstance`, else ``ValueError``."""
     if not isinstance(instance, ConflictInstance):
-        raise ValueError(f"options['instance'] must be a ConflictInstance (see sample_instance), got {type(instance).__name__} {instance!r:.60}")
+        raise ValueError(
+            f"options['instance'] must be a ConflictInstance (see sample_instance), got {type(instance).__name__} "
+            f"{instance!r:.60}"
+        )
     return instance
 
 
@@ -90,7 +93,11 @@ class ConflictGame(ParallelEnv):
     * v0: initial version.
     """
 
-    metadata = {"name": "cadqn_conflict_v0", "render_modes": ["human", "ansi", "rgb_array"], "render_fps": 2}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "cadqn_conflict_v0",
+        "render_modes": ["human", "ansi", "rgb_array"],
+        "render_fps": 2,
+    }
 
     def __init__(self, n_robots: int = 2, max_steps: int | None = DEFAULT_MAX_STEPS, render_mode: str | None = None):
         self.n_robots = check_n_robots(n_robots)
@@ -204,7 +211,7 @@ class ConflictGame(ParallelEnv):
         if not self.agents:
             raise RuntimeError(why_not_running(self.instance))
         before = self.config
-        self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(before, joint))
+        self.config = tuple(k if NEXT_NODE[k, a] < 0 else int(NEXT_NODE[k, a]) for k, a in zip(before, joint, strict=False))
         self._states = None
         self.steps += 1
         collision = has_collision(before, self.config)
@@ -282,8 +289,12 @@ class ConflictGame(ParallelEnv):
             canvas.dot(tx, ty, colour, radius=8)
         return with_legend(
             canvas.image,
-            [("square", ICON, f"ROBOT {{{self.n_robots}}}"), ("ring", ICON, "ITS GOAL NODE"),
-             ("dot", ICON, "ITS TARGET"), ("cell", BOARD, "BOARD")],
+            [
+                ("square", ICON, f"ROBOT {{{self.n_robots}}}"),
+                ("ring", ICON, "ITS GOAL NODE"),
+                ("dot", ICON, "ITS TARGET"),
+                ("cell", BOARD, "BOARD"),
+            ],
         )
 
     def close(self) -> None:

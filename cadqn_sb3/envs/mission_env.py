@@ -1,6 +1,7 @@
 """``CADQN-Mission-v0``: one robot of the swarm mission presented to a single-agent learner."""
 
 from collections.abc import Callable
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -54,7 +55,7 @@ class MissionEnv(gym.Env):
     a keyword, as for ``SwarmMission``.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
     def __init__(
         self,
@@ -111,7 +112,7 @@ class MissionEnv(gym.Env):
         actions = {self.agent: int(action)}
         if mates:
             moves = np.asarray(self.teammate_policy(np.stack([self._obs[a] for a in mates]))).reshape(len(mates))
-            actions |= {a: int(m) for a, m in zip(mates, moves)}
+            actions |= {a: int(m) for a, m in zip(mates, moves, strict=True)}
         self._obs, rewards, terms, truncs, self._infos = self.swarm.step(actions)
         me = self.agent
         self._last = self._obs[me]

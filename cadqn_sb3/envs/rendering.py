@@ -7,9 +7,7 @@ built-in bitmap font, so a frame, a video or a strip of frames reads on its own.
 import numpy as np
 
 #: One colour per robot (RGB), reused cyclically.
-ROBOT_COLOURS = np.array(
-    [(214, 39, 40), (31, 119, 180), (44, 160, 44), (255, 127, 14), (148, 103, 189)], dtype=np.uint8
-)
+ROBOT_COLOURS = np.array([(214, 39, 40), (31, 119, 180), (44, 160, 44), (255, 127, 14), (148, 103, 189)], dtype=np.uint8)
 BACKGROUND = np.array((245, 245, 245), dtype=np.uint8)
 GRID_LINE = np.array((200, 200, 200), dtype=np.uint8)
 BLOCKED = np.array((60, 60, 60), dtype=np.uint8)

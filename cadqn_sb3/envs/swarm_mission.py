@@ -10,6 +10,7 @@ choosing the moves in place of the CA-DQN policies. There is no second simulator
 """
 
 from dataclasses import fields, replace
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -130,9 +131,16 @@ class SwarmMission(ParallelEnv):
     * v0: initial version.
     """
 
-    metadata = {"name": "cadqn_swarm_mission_v0", "render_modes": ["rgb_array", "human"], "render_fps": 2, "is_parallelizable": True}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "cadqn_swarm_mission_v0",
+        "render_modes": ["rgb_array", "human"],
+        "render_fps": 2,
+        "is_parallelizable": True,
+    }
 
-    def __init__(self, config: MissionConfig | None = None, *, shared_reward: bool = False, render_mode: str | None = None, **options):
+    def __init__(
+        self, config: MissionConfig | None = None, *, shared_reward: bool = False, render_mode: str | None = None, **options
+    ):
         self.config = cfg = mission_config(config, options)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
@@ -183,7 +191,9 @@ class SwarmMission(ParallelEnv):
         if not self.agents:
             if not actions:  # no agent, no action: nothing happens (PettingZoo's aec_to_parallel does the same)
                 return {}, {}, {}, {}, {}
-            raise RuntimeError("the mission is over (every target neutralised, the time limit reached, or no robot left): call reset()")
+            raise RuntimeError(
+                "the mission is over (every target neutralised, the time limit reached, or no robot left): call reset()"
+            )
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"actions missing for agents {missing}")
@@ -354,4 +364,4 @@ def cadqn_actions(policies: PolicyPair, observations: dict[str, np.ndarray], gri
     if not agents:
         return {}
     moves = CadqnMoves(policies, grid_size)(np.stack([observations[a] for a in agents]))
-    return {a: int(m) for a, m in zip(agents, moves)}
+    return {a: int(m) for a, m in zip(agents, moves, strict=True)}

@@ -17,7 +17,6 @@ import numpy as np
 from cadqn_sb3.core.actions import ACTION_NAMES, N_ACTIONS
 from cadqn_sb3.export.provenance import provenance
 from cadqn_sb3.files import write_files
-from cadqn_sb3.training.evaluation import load_checkpoint
 from cadqn_sb3.portable.format import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -32,6 +31,7 @@ from cadqn_sb3.portable.format import (
 )
 from cadqn_sb3.portable.legacy import read_legacy
 from cadqn_sb3.portable.runner import Policy
+from cadqn_sb3.training.evaluation import load_checkpoint
 
 #: The forward pass of each CA-DQN body (:mod:`cadqn_sb3.policies.networks`) as a layer
 #: graph: ``(name, "dense", input node, activation)`` or ``(name, "concat", input nodes)``.

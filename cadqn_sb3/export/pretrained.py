@@ -1,13 +1,14 @@
 """Package the curriculum's rl-zoo runs as the shipped pretrained policies.
 
 ``python -m cadqn_sb3.export.pretrained --logs RUN/logs --out RUN/pretrained`` (run by
-``make train``, ``scripts/train_curriculum.sh``, as each chain ends) writes, for each shipped policy
-(:data:`~cadqn_sb3.portable.shipped.SHIPPED`), a folder with its SB3 checkpoint
-(``model.zip``: the last rl-zoo stage's best model, or the fine-tune's result), the zoo config and arguments it was trained with, the
-training curve over all curriculum stages (``training_curve.png``), the ``cadqn
-evaluate`` report on 10,000 instances per robot count (``evaluation.json`` and ``.txt``),
-the exported portable policy (``policy.json`` + ``policy.npz`` + ``policy.onnx``) and
-``provenance.json`` (stages, seed, versions), and then from those files alone
+``make train``, ``scripts/train_curriculum.sh``, as each chain ends) writes, for each
+shipped policy (:data:`~cadqn_sb3.portable.shipped.SHIPPED`), a folder with its SB3
+checkpoint (``model.zip``: the last rl-zoo stage's best model, or the fine-tune's
+result), the zoo config and arguments it was trained with, the training curve over all
+curriculum stages (``training_curve.png``), the ``cadqn evaluate`` report on 10,000
+instances per robot count (``evaluation.json`` and ``.txt``), the exported portable
+policy (``policy.json`` + ``policy.npz`` + ``policy.onnx``) and ``provenance.json``
+(stages, seed, versions), and then from those files alone
 
 * the model card ``README.md`` (:mod:`cadqn_sb3.export.model_card`), and
 * rl-zoo's folder layout ``<out>/rl_zoo/dqn/<env id>_<exp id>/`` (``<env id>.zip``,
@@ -81,7 +82,9 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int, figures:
     write_bytes(dest / "model.zip", (best / "best_model.zip").read_bytes())
     for f in ("config.yml", "args.yml"):
         write_bytes(dest / f, (runs[-1] / env_id / f).read_bytes())
-    plot_curve([(s, r) for s, r in zip(stages, runs)], dest / "training_curve.png", f"{name}: {' -> '.join(stages)}")
+    plot_curve(
+        [(s, r) for s, r in zip(stages, runs, strict=True)], dest / "training_curve.png", f"{name}: {' -> '.join(stages)}"
+    )
     if figures is not None:
         figures.mkdir(parents=True, exist_ok=True)
         write_bytes(figures / f"training_curve_{name}.png", (dest / "training_curve.png").read_bytes())
@@ -93,8 +96,10 @@ def package(name: str, logs: Path, out: Path, episodes: int, seed: int, figures:
     provenance = {
         "policy": name,
         "env_id": env_id,
-        "stages": [{"stage": s, "run": str(r.relative_to(logs)), "n_timesteps": stage_steps(r, env_id)}
-                   for s, r in zip(stages, runs)],
+        "stages": [
+            {"stage": s, "run": str(r.relative_to(logs)), "n_timesteps": stage_steps(r, env_id)}
+            for s, r in zip(stages, runs, strict=True)
+        ],
         "seed": seed,
         "cadqn_sb3": cadqn_sb3.__version__,
         "commands": "scripts/train_curriculum.sh (rl-zoo"
@@ -148,8 +153,11 @@ def write_zoo_entry(name: str, out: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--logs", type=Path, help="the curriculum's log folder (make train: RUN/logs)")
-    parser.add_argument("--out", type=Path, help="where the policies go (make train: RUN/pretrained); with --refresh, "
-                        "default: the package's shipped policies")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        help="where the policies go (make train: RUN/pretrained); with --refresh, default: the package's shipped policies",
+    )
     parser.add_argument("--episodes", type=int, default=10_000, help="evaluation instances per robot count")
     parser.add_argument("--seed", type=int, default=0, help="the curriculum's seed (recorded), and the evaluation's")
     parser.add_argument("--only", choices=sorted(SHIPPED), nargs="+", help="package only these")

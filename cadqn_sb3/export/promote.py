@@ -20,8 +20,18 @@ from cadqn_sb3.portable.format import read_policy_file
 from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 
 #: The files of a packaged policy folder, all copied on promotion.
-POLICY_FILES = ("model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
-                "policy.safetensors", "policy.onnx", "provenance.json", "README.md")
+POLICY_FILES = (
+    "model.zip",
+    "config.yml",
+    "args.yml",
+    "training_curve.png",
+    "evaluation.json",
+    "evaluation.txt",
+    "policy.safetensors",
+    "policy.onnx",
+    "provenance.json",
+    "README.md",
+)
 #: Where the repository keeps the training curves the docs show.
 FIGURES_DIR = PRETRAINED_DIR.parent.parent / "docs" / "figures"
 

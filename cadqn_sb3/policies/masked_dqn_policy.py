@@ -12,7 +12,7 @@ Use by dotted path from a zoo YAML (``policy: cadqn_sb3.policies.ConflictPolicy`
 ``DQN.load`` restores them with no extra arguments.
 """
 
-from typing import Any
+from typing import Any, ClassVar
 
 import torch as th
 from gymnasium import spaces
@@ -84,7 +84,9 @@ class MaskedQNetwork(QNetwork):
         return apply_mask(q_values, obs["action_mask"]) if self.mask_forward else q_values
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
-        q_values = apply_mask(self.q_net(self.extract_features(observation, self.features_extractor)), observation["action_mask"])
+        q_values = apply_mask(
+            self.q_net(self.extract_features(observation, self.features_extractor)), observation["action_mask"]
+        )
         return q_values.argmax(dim=1).reshape(-1)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
@@ -110,7 +112,7 @@ class CADQNPolicy(DQNPolicy):
     q_net: MaskedQNetwork
     q_net_target: MaskedQNetwork
     default_architecture = "conflict"
-    default_net_arch = [64, 64, 64, 64]
+    default_net_arch: ClassVar[list[int]] = [64, 64, 64, 64]
 
     def __init__(
         self,
@@ -166,11 +168,11 @@ class ConflictPolicy(CADQNPolicy):
     """The conflict-scenario policy: skip-connected tanh network, 4 hidden widths."""
 
     default_architecture = "conflict"
-    default_net_arch = [64, 64, 64, 64]
+    default_net_arch: ClassVar[list[int]] = [64, 64, 64, 64]
 
 
 class ConflictFreePolicy(CADQNPolicy):
     """The conflict-free policy: two tanh hidden layers."""
 
     default_architecture = "conflict_free"
-    default_net_arch = [32, 32]
+    default_net_arch: ClassVar[list[int]] = [32, 32]

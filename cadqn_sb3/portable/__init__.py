@@ -18,9 +18,9 @@ from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED, ShippedPolicy, a
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
-    "LegacyFormatWarning",
     "PRETRAINED_DIR",
     "SHIPPED",
+    "LegacyFormatWarning",
     "Policy",
     "PolicyFileError",
     "ShippedPolicy",

@@ -120,7 +120,8 @@ def check_header(header: object) -> dict[str, tuple[int, ...]]:
     version = _field(header, "format_version", int)
     if version not in (LEGACY_VERSION, FORMAT_VERSION):
         raise PolicyFileError(
-            f"header format_version {version} is not supported (this runner reads {FORMAT_VERSION}, and {LEGACY_VERSION} until the next release)"
+            f"header format_version {version} is not supported (this runner reads {FORMAT_VERSION}, and {LEGACY_VERSION} "
+            "until the next release)"
         )
     game = _choice(header, "game", tuple(STATE_SIZES))
     obs_mode = _choice(header, "obs_mode", OBS_MODES)
@@ -280,7 +281,7 @@ def read_policy_file(path: Path) -> tuple[object, dict[str, np.ndarray]]:
     data = read_capped(path, MAX_WEIGHTS_BYTES, "policy file")
     try:
         arrays = safetensors.numpy.load(data)
-    except Exception as err:  # noqa: BLE001 - untrusted bytes: any parse failure is a bad file
+    except Exception as err:  # untrusted bytes: any parse failure is a bad file
         raise PolicyFileError(f"not a safetensors file ({type(err).__name__}: {err})") from None
     # safetensors has validated the layout: 8 bytes of header length, then the JSON header
     size = int.from_bytes(data[:8], "little")

@@ -20,8 +20,8 @@ from cadqn_sb3.portable.format import (
     MAX_WEIGHTS_BYTES,
     LegacyFormatWarning,
     PolicyFileError,
-    check_names,
     check_header,
+    check_names,
     parse_header,
     read_capped,
     sha256_of,
@@ -62,7 +62,7 @@ def read_weights(data: bytes, shapes: dict[str, tuple[int, ...]]) -> dict[str, n
     member's size is bounded by the shape the header gives before it is decompressed."""
     try:
         archive = np.load(io.BytesIO(data), allow_pickle=False)
-    except Exception as err:  # noqa: BLE001 - untrusted bytes: any parse failure is a bad file
+    except Exception as err:  # untrusted bytes: any parse failure is a bad file
         raise PolicyFileError(f"weights are not an .npz archive ({type(err).__name__}: {err})") from None
     if not isinstance(archive, np.lib.npyio.NpzFile):
         raise PolicyFileError("weights are a single .npy array, not an .npz archive")
@@ -78,7 +78,7 @@ def read_weights(data: bytes, shapes: dict[str, tuple[int, ...]]) -> dict[str, n
                 raise PolicyFileError(f"array {name!r} is larger than its header shape {shape} allows")
             try:
                 arrays[name] = archive[name]
-            except Exception as err:  # noqa: BLE001 - as above
+            except Exception as err:  # as above
                 raise PolicyFileError(f"array {name!r} cannot be read ({type(err).__name__}: {err})") from None
             if not isinstance(arrays[name], np.ndarray):  # NpzFile returns a non-.npy member's bytes
                 raise PolicyFileError(f"array {name!r} cannot be read: {name}.npy is not in .npy format")

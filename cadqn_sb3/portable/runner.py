@@ -162,7 +162,9 @@ def load(path: str | Path) -> Policy:
         elif path.suffix in LEGACY_SUFFIXES:
             header, arrays = read_legacy(path)
         else:
-            raise PolicyFileError(f"expected an exported policy's {SUFFIX} file (or a legacy .json header), got {path.suffix!r}")
+            raise PolicyFileError(
+                f"expected an exported policy's {SUFFIX} file (or a legacy .json header), got {path.suffix!r}"
+            )
         return Policy(header, arrays)
     except PolicyFileError as err:
         raise PolicyFileError(f"{path}: {err}") from None

@@ -48,9 +48,16 @@ class ShippedPolicy:
 SHIPPED: dict[str, ShippedPolicy] = {
     p.name: p
     for p in (
-        ShippedPolicy("conflict_paper", "conflict", "paper", "paper", ("paper_2", "paper_3", "paper_mixed"), 1, "paper_fine_tune"),
         ShippedPolicy(
-            "conflict_extended", "conflict", "extended", "extended", ("extended_2", "extended_3", "extended_mixed"), 2,
+            "conflict_paper", "conflict", "paper", "paper", ("paper_2", "paper_3", "paper_mixed"), 1, "paper_fine_tune"
+        ),
+        ShippedPolicy(
+            "conflict_extended",
+            "conflict",
+            "extended",
+            "extended",
+            ("extended_2", "extended_3", "extended_mixed"),
+            2,
             "extended_fine_tune",
         ),
         ShippedPolicy("conflict_free", "conflict_free", "paper", "default", ("conflict_free",), 1),

@@ -35,7 +35,7 @@ def allocate(cost: np.ndarray, need: np.ndarray, forbidden: np.ndarray | None = 
         if forbidden is not None:
             forbidden = np.asarray(forbidden)
             c = np.where(forbidden if once else forbidden[:, slots], FORBIDDEN, c)
-        for row, col in zip(*(a.tolist() for a in linear_sum_assignment(c))):
+        for row, col in zip(*(a.tolist() for a in linear_sum_assignment(c)), strict=True):
             if c[row, col] < FORBIDDEN:
                 out[row] = slots[col]
     return np.array(out, dtype=np.int64)

@@ -5,10 +5,10 @@ presumes operational (a robot seen standing still for the failure-detection time
 dropped, so a failed robot does not anchor the swarm): a first-order approach at rate
 ``gain``, capped at the search pace, never leaving a robot behind (it stays within a
 tether of every operational robot, the swarm box's half side plus the 1 m tolerance),
-within ``bounds`` (the mission keeps it the grid's
-half extent inside the area, so the swarm's whole grid lies in the area: robots pulled
-to an edge by their nodes do not drag the grid, and with it themselves, across it). It follows; it does not lead. Every robot senses its
-position and velocity, and its grid is centred on it, so the swarm moves where its robots
+within ``bounds`` (the mission keeps it the grid's half extent inside the area, so the
+swarm's whole grid lies in the area: robots pulled to an edge by their nodes do not drag
+the grid, and with it themselves, across it). It follows; it does not lead. Every robot
+senses its position and velocity, and its grid is centred on it, so the swarm moves where its robots
 take the centroid, at most at the search pace.
 """
 
@@ -29,7 +29,9 @@ class Hale:
     :param bounds: lower and upper corners it stays within, m (default: anywhere).
     """
 
-    def __init__(self, position: np.ndarray, v_max: float, gain: float = HALE_GAIN, bounds: tuple[np.ndarray, np.ndarray] | None = None):
+    def __init__(
+        self, position: np.ndarray, v_max: float, gain: float = HALE_GAIN, bounds: tuple[np.ndarray, np.ndarray] | None = None
+    ):
         self.bounds = None if bounds is None else tuple(np.asarray(b, dtype=float).tolist() for b in bounds)
         self.position = np.array(self._bounded(*np.asarray(position, dtype=float).tolist()))
         self.velocity = np.zeros(2)
@@ -63,7 +65,7 @@ class Hale:
             xs, ys = team.T.tolist()
             lo, hi = [max(xs) - tether, max(ys) - tether], [min(xs) + tether, min(ys) + tether]
             # where the robots spread wider than twice the tether, midway between the extremes
-            new = [_clip(v, a, b) if a <= b else (a + b) / 2 for v, a, b in zip(new, lo, hi)]
+            new = [_clip(v, a, b) if a <= b else (a + b) / 2 for v, a, b in zip(new, lo, hi, strict=True)]
         nx, ny = self._bounded(*new)
         self.velocity = np.array([(nx - x) / dt, (ny - y) / dt])
         self.position = np.array([nx, ny])

@@ -36,8 +36,19 @@ MISSION_LIMITS = {
     "speed": 100.0,
 }
 #: The settings that are lengths (m) and speeds (m/s), bounded by ``MISSION_LIMITS``.
-LENGTHS = ("cluster_radius", "r_global", "r_local", "swarm_radius", "grid_spacing", "sweep_spacing", "capture_radius",
-           "safety_distance", "noise", "start_size", "comm_range")
+LENGTHS = (
+    "cluster_radius",
+    "r_global",
+    "r_local",
+    "swarm_radius",
+    "grid_spacing",
+    "sweep_spacing",
+    "capture_radius",
+    "safety_distance",
+    "noise",
+    "start_size",
+    "comm_range",
+)
 SPEEDS = ("v_max", "search_speed")
 #: Start positions are drawn by dart throwing (``world.start_positions``); a robot's
 #: dart misses with probability at most ``(placed robots) pi s^2 / side^2`` (s: the start
@@ -107,5 +118,7 @@ def check_limits(cfg: "MissionConfig") -> None:
     seen: dict[int, float] = {}
     for robot, time in cfg.fail:
         if robot in seen:
-            raise ValueError(f"fail: robot {robot} is failed twice (at {seen[robot]:g} s and {time:g} s); give each robot once")
+            raise ValueError(
+                f"fail: robot {robot} is failed twice (at {seen[robot]:g} s and {time:g} s); give each robot once"
+            )
         seen[robot] = time

@@ -65,7 +65,14 @@ class Beliefs:
         )
 
     def remember(
-        self, time: float, robots: np.ndarray, near: np.ndarray, readings: TargetReadings, need: np.ndarray, active: np.ndarray, capture_radius: float
+        self,
+        time: float,
+        robots: np.ndarray,
+        near: np.ndarray,
+        readings: TargetReadings,
+        need: np.ndarray,
+        active: np.ndarray,
+        capture_radius: float,
     ) -> None:
         """Update every active robot's memory with this tick's readings (``need`` is what
         the sensor reads of a target it sees).
@@ -78,7 +85,7 @@ class Beliefs:
         """
         seen = readings.seen & active[:, None]
         dropped = seen & self.known & (need[None, :] < self.need) & ~self.visited
-        for k, j in zip(*(i.tolist() for i in dropped.nonzero())):  # np.argwhere, without its wrapper
+        for k, j in zip(*(i.tolist() for i in dropped.nonzero()), strict=True):  # np.argwhere, without its wrapper
             watchers = near[k].nonzero()[0]
             if watchers.size:
                 d = np.hypot(*(robots[watchers] - readings.position[k, j]).T)
@@ -111,12 +118,12 @@ class Beliefs:
 
     def note_allocation(self, k: int, choice: dict[int, int], time: float) -> None:
         """Robot ``k``'s allocation gave target ``choice[r]`` to robot ``r``. A neighbour
-        that has not taken its target within ``YIELD_TIME`` is presumed, for
-        ``DEFER_TIME``, not to (it may have visited it unseen, or be held off); a target ``k`` has given itself for ``GIVE_UP_TIME + k``
-        s without reaching it, it leaves alone for ``DEFER_TIME`` (two robots whose noisy
-        estimates each make themselves the nearer can hold each other off a target, and a
-        failed robot standing on a target makes it unreachable; staggering the patience
-        by id breaks the tie)."""
+        that has not taken its target within ``YIELD_TIME`` is presumed, for ``DEFER_TIME``,
+        not to (it may have visited it unseen, or be held off); a target ``k`` has given
+        itself for ``GIVE_UP_TIME + k`` s without reaching it, it leaves alone for
+        ``DEFER_TIME`` (two robots whose noisy estimates each make themselves the nearer can
+        hold each other off a target, and a failed robot standing on a target makes it
+        unreachable; staggering the patience by id breaks the tie)."""
         started = self.waiting[k]
         now = {}
         for r, j in choice.items():

@@ -85,8 +85,8 @@ class Mission:
     def __init__(self, config: MissionConfig, planner: Planner):
         self.config = config
         self.planner = planner
-        self.every = max(1, int(round(config.decision_period / config.dt)))
-        self.n_steps = int(math.ceil(config.time_limit / config.dt - 1e-9))
+        self.every = max(1, round(float(config.decision_period / config.dt)))
+        self.n_steps = math.ceil(config.time_limit / config.dt - 1e-9)
         self._motion = config.motion
         self._started = False
 
@@ -99,10 +99,18 @@ class Mission:
         self.rng = np.random.default_rng(seed)
         self.targets = make_targets(cfg, self.rng)
         n = cfg.n_robots
-        self.robots = RobotStates.at(start_positions(self.rng, n, min(cfg.start_size, *cfg.area), cfg.guard + 1.0), self.rng.uniform(-np.pi, np.pi, n))
-        self.capacity = np.full((n, cfg.n_resource_types), np.iinfo(np.int64).max if cfg.capacity is None else cfg.capacity, dtype=np.int64)
-        inset = np.minimum(max(min(cfg.grid_half_extent + GRID_INSET, cfg.swarm_radius - BOX_REACH), 0.0), np.asarray(cfg.area, float) / 2)
-        self.hale = Hale(self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset))
+        self.robots = RobotStates.at(
+            start_positions(self.rng, n, min(cfg.start_size, *cfg.area), cfg.guard + 1.0), self.rng.uniform(-np.pi, np.pi, n)
+        )
+        self.capacity = np.full(
+            (n, cfg.n_resource_types), np.iinfo(np.int64).max if cfg.capacity is None else cfg.capacity, dtype=np.int64
+        )
+        inset = np.minimum(
+            max(min(cfg.grid_half_extent + GRID_INSET, cfg.swarm_radius - BOX_REACH), 0.0), np.asarray(cfg.area, float) / 2
+        )
+        self.hale = Hale(
+            self.robots.position.mean(axis=0), cfg.search_speed, bounds=(inset, np.asarray(cfg.area, float) - inset)
+        )
         self.hale_watch = StillnessTracker(1, self.robots.position, FAIL_DETECT_TIME)
         self._in_view = np.ones((1, n), dtype=bool)  # the HALE sees every robot
         self.safety = SafetyLayer(cfg.safety_distance, cfg.v_max, cfg.dt) if cfg.safety else None
@@ -129,8 +137,12 @@ class Mission:
             self._pace = self._travel / self._span[:, None]
         self._area = np.asarray(cfg.area, float)
         self._alive_pairs: np.ndarray | None = None  # distinct operational pairs, until a failure
-        self.planner.reset(PlannerSetup(cfg, self.targets.kind, self.capacity, self.robots.position.copy(), mission_sweep(cfg), self.rng))
-        self.recorder = TraceRecorder(np.asarray(cfg.area, float), cfg.swarm_radius, self.targets.positions, self.targets.initial_need)
+        self.planner.reset(
+            PlannerSetup(cfg, self.targets.kind, self.capacity, self.robots.position.copy(), mission_sweep(cfg), self.rng)
+        )
+        self.recorder = TraceRecorder(
+            np.asarray(cfg.area, float), cfg.swarm_radius, self.targets.positions, self.targets.initial_need
+        )
         self._apply_failures()
         self._record()
         self._started = True
@@ -161,8 +173,18 @@ class Mission:
         readings = sense_targets(self.rng, pos, self.targets.positions, cfg.r_global, cfg.noise, cfg.miss_prob)
         near, _ = sense_neighbours(pos, cfg.r_local)
         visits, self._new_visits = self._new_visits, []
-        return Observation(self.time, self.hale.position.copy(), self.hale.velocity.copy(), pos.copy(), self.robots.heading.copy(),
-                           self.robots.alive.copy(), near, readings, self.targets.need.copy(), visits)
+        return Observation(
+            self.time,
+            self.hale.position.copy(),
+            self.hale.velocity.copy(),
+            pos.copy(),
+            self.robots.heading.copy(),
+            self.robots.alive.copy(),
+            near,
+            readings,
+            self.targets.need.copy(),
+            visits,
+        )
 
     def command(self, commands: Commands) -> None:
         """Give every robot its commands (see the module doc)."""
@@ -284,8 +306,8 @@ class Mission:
 
     def _count_collisions(self) -> None:
         """Pairs of operational robots closer than the safety distance (each approach
-        once; ``close_onsets`` counts them per robot) and the closest such pair, as :func:`~cadqn_sb3.runtime.trace.containment`
-        counts them from the trace."""
+        once; ``close_onsets`` counts them per robot) and the closest such pair, as
+        :func:`~cadqn_sb3.runtime.trace.containment` counts them from the trace."""
         self._pairs = pair_offsets(self.robots.position)  # also the next step's safety check
         d2 = np.where(self._operational_pairs(), self._pairs[2], np.inf)
         if self._n_alive > 1:

@@ -103,7 +103,7 @@ def save_gif(
             format="GIF",
             save_all=True,
             append_images=images[1:],
-            duration=max(int(round(1000 / fps)), 10),
+            duration=max(round(float(1000 / fps)), 10),
             loop=0,
         )
     return Path(path)
@@ -305,7 +305,7 @@ class _Scene:
         colour = np.where(need == 0, NEUTRALISED, LIVE)
         self.srt.set_facecolors(colour[self.srt_index])
         self.mrt.set_facecolors(colour[self.mrt_index])
-        for label, j in zip(self.labels, self.mrt_index):
+        for label, j in zip(self.labels, self.mrt_index, strict=True):
             label.set_text(str(need[j]) if need[j] > 0 else "")
 
         status = (

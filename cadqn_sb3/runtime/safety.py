@@ -104,8 +104,14 @@ class SafetyLayer:
         return Guarded(near, dx, dy, room, bool(np.count_nonzero(near)))
 
     def deflect(
-        self, positions: np.ndarray, psi_d: np.ndarray, step: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None,
-        reach: float = 0.0, guarded: Guarded | None = None,
+        self,
+        positions: np.ndarray,
+        psi_d: np.ndarray,
+        step: np.ndarray,
+        lo: np.ndarray | None = None,
+        hi: np.ndarray | None = None,
+        reach: float = 0.0,
+        guarded: Guarded | None = None,
     ) -> np.ndarray:
         """Desired headings turned so that each robot's ``step`` (``(N,)`` m, what it
         means to move this control step; 0 for a robot not moving) keeps the rule (see
@@ -140,8 +146,14 @@ class SafetyLayer:
         self.deflections += int(np.count_nonzero(change))
         return out
 
-    def limit(self, positions: np.ndarray, heading: np.ndarray, speed: np.ndarray, guarded: Guarded | None = None,
-              direction: np.ndarray | None = None) -> np.ndarray:
+    def limit(
+        self,
+        positions: np.ndarray,
+        heading: np.ndarray,
+        speed: np.ndarray,
+        guarded: Guarded | None = None,
+        direction: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Speeds capped by the rule along the robots' actual headings (``guarded``:
         :meth:`guarded` of these positions, ``direction``: the unit vectors of
         ``heading``, if already computed)."""
@@ -154,7 +166,9 @@ class SafetyLayer:
         toward = h[:, 0, None] * g.dx + h[:, 1, None] * g.dy
         # the speed each pair allows (none where the heading does not close on the
         # neighbour; every cap is >= 0, so a robot standing still is never capped)
-        allows = np.divide(np.maximum(g.room, 0.0), toward * self.dt, out=np.full(toward.shape, np.inf), where=g.near & (toward > 0))
+        allows = np.divide(
+            np.maximum(g.room, 0.0), toward * self.dt, out=np.full(toward.shape, np.inf), where=g.near & (toward > 0)
+        )
         cap = np.minimum.reduce(allows, axis=1)
         slow = cap < speed
         slowed = int(np.count_nonzero(slow))

@@ -94,13 +94,19 @@ def identify(
     return Scenario(origin is not None, origin, blocked)
 
 
-def _conflict_board(own: Node, goal: Node, robots: Sequence[Node], candidates: list[int], exists: Callable[[Node], bool], blocked: set[Node]) -> Node | None:
+def _conflict_board(
+    own: Node, goal: Node, robots: Sequence[Node], candidates: list[int], exists: Callable[[Node], bool], blocked: set[Node]
+) -> Node | None:
     """*Conflict with a robot* (see module doc) for the ``candidates`` (indices into
     ``robots``): the board's origin, or None, the candidates then added to ``blocked``."""
     if not candidates:
         return None
     x0, y0 = own
-    nearest = candidates[0] if len(candidates) == 1 else min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])[1]
+    nearest = (
+        candidates[0]
+        if len(candidates) == 1
+        else min([(max(abs(robots[i][0] - x0), abs(robots[i][1] - y0)), i) for i in candidates])[1]
+    )
     origin = board_toward(own, robots[nearest], goal, exists)
     if origin is not None:
         ox, oy = origin

@@ -301,7 +301,9 @@ def _check_values(trace: Trace) -> None:
     """Refuse (``ValueError``) a trace with more robots than :data:`MAX_TRACE_ROBOTS` or
     a non-finite position or heading: what the containment figures cannot check."""
     if trace.n_robots > MAX_TRACE_ROBOTS:
-        raise ValueError(f"robots: a trace holds at most {MAX_TRACE_ROBOTS} robots (the mission's bound), got {trace.n_robots}")
+        raise ValueError(
+            f"robots: a trace holds at most {MAX_TRACE_ROBOTS} robots (the mission's bound), got {trace.n_robots}"
+        )
     for name in ("robots", "headings", "hale", "targets"):
         if not np.all(np.isfinite(getattr(trace, name))):
             raise ValueError(f"{name}: expected finite values, got NaN or infinite ones")

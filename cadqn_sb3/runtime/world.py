@@ -43,7 +43,7 @@ def target_layout(
     sizes[-1] += n_targets - sum(sizes)
     centres = rng.uniform((cluster_radius, cluster_radius), (w - cluster_radius, h - cluster_radius), size=(m, 2))
     parts = []
-    for centre, k in zip(centres, sizes):
+    for centre, k in zip(centres, sizes, strict=True):
         radius = cluster_radius * np.sqrt(rng.uniform(size=k))
         angle = rng.uniform(0.0, 2 * np.pi, size=k)
         parts.append(centre + np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1))
@@ -106,7 +106,9 @@ class Targets:
         """``(M,)`` bool: targets still needing visits."""
         return self.need > 0
 
-    def capture(self, time: float, robots: np.ndarray, capacity: np.ndarray, radius: float, alive: np.ndarray | None = None) -> list[Visit]:
+    def capture(
+        self, time: float, robots: np.ndarray, capacity: np.ndarray, radius: float, alive: np.ndarray | None = None
+    ) -> list[Visit]:
         """Count this step's visits and return them.
 
         A target takes at most one visit a step, from the nearest eligible robot within

@@ -15,7 +15,7 @@ cannot work, e.g. an MRT needing more robots than the swarm has) is a row marked
 
 import json
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,12 @@ from cadqn_sb3.studies.study import setting_label
 #: The generator seed of the configurations (configuration ``i`` draws from ``(CONFIG_SEED, i)``).
 CONFIG_SEED = 20261222
 #: The planners compared: name -> (planner, safety layer).
-VARIANTS = {"cadqn-on": ("cadqn", True), "cadqn-off": ("cadqn", False), "coalition-on": ("coalition", True), "coalition-off": ("coalition", False)}
+VARIANTS = {
+    "cadqn-on": ("cadqn", True),
+    "cadqn-off": ("cadqn", False),
+    "coalition-on": ("coalition", True),
+    "coalition-off": ("coalition", False),
+}
 
 
 def random_config(index: int) -> dict[str, Any]:
@@ -85,17 +90,34 @@ class ConfigSweep:
         """One mission of the configuration with the variant's planner; ``resources``: the policies."""
         planner, safety = VARIANTS[setting["variant"]]
         values = random_config(setting["config"])
-        row = {**setting, "configuration": json.dumps(values, sort_keys=True), "n_robots": values["n_robots"], "search": values["search"]}
+        row = {
+            **setting,
+            "configuration": json.dumps(values, sort_keys=True),
+            "n_robots": values["n_robots"],
+            "search": values["search"],
+        }
         try:
             cfg = MissionConfig(**values, planner=planner, safety=safety)
         except ValueError as err:
-            return {**row, "refused": str(err), "success": None, "completion_time_s": None, "close_pairs": None, "time_limit_s": values["time_limit"]}
+            return {
+                **row,
+                "refused": str(err),
+                "success": None,
+                "completion_time_s": None,
+                "close_pairs": None,
+                "time_limit_s": values["time_limit"],
+            }
         result = run_mission(cfg, make_planner(planner, resources if planner == "cadqn" else None), seed)
         summary = result.summary()
         return {
-            **row, "refused": "", "success": result.success, "completion_time_s": result.completion_time,
-            "close_pairs": result.collisions, "targets_neutralised": summary["targets_neutralised"],
-            "n_targets": cfg.n_targets, "time_limit_s": cfg.time_limit,
+            **row,
+            "refused": "",
+            "success": result.success,
+            "completion_time_s": result.completion_time,
+            "close_pairs": result.collisions,
+            "targets_neutralised": summary["targets_neutralised"],
+            "n_targets": cfg.n_targets,
+            "time_limit_s": cfg.time_limit,
         }
 
     def summarise(self, settings: list[dict[str, Any]], rows: list[dict[str, str]]) -> list[dict[str, Any]]:
@@ -114,16 +136,18 @@ class ConfigSweep:
                 base = by.get((int(r["config"]), "coalition-on"))
                 if base is not None and base["success"] == "True":
                     ratios.append(float(r["completion_time_s"]) / float(base["completion_time_s"]))
-            out.append({
-                "variant": variant,
-                "configs": len(mine),
-                "refused": len(mine) - len(accepted),
-                "completed_pct": 100.0 * len(done) / len(accepted) if accepted else None,
-                "time_ratio_median": float(np.median(ratios)) if ratios else None,
-                "time_ratio_max": max(ratios) if ratios else None,
-                "ratio_above_3x": sum(x > 3 for x in ratios),
-                "close_pairs_mean": float(np.mean([float(r["close_pairs"]) for r in accepted])) if accepted else None,
-            })
+            out.append(
+                {
+                    "variant": variant,
+                    "configs": len(mine),
+                    "refused": len(mine) - len(accepted),
+                    "completed_pct": 100.0 * len(done) / len(accepted) if accepted else None,
+                    "time_ratio_median": float(np.median(ratios)) if ratios else None,
+                    "time_ratio_max": max(ratios) if ratios else None,
+                    "ratio_above_3x": sum(x > 3 for x in ratios),
+                    "close_pairs_mean": float(np.mean([float(r["close_pairs"]) for r in accepted])) if accepted else None,
+                }
+            )
         return out
 
     def plot(self, summary: list[dict[str, Any]], path: Path) -> Path:

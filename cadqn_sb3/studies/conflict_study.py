@@ -64,18 +64,20 @@ class ConflictStudy:
                 continue
             cases = np.array([int(r["episodes"]) for r in mine])
 
-            def pooled(key: str) -> float:
+            def pooled(key: str, cases=cases, mine=mine) -> float:
                 return float(np.dot(cases, [float(r[key]) for r in mine]) / cases.sum())
 
-            out.append({
-                **setting,
-                "runs": len(mine),
-                "cases": int(cases.sum()),
-                "collision_free_pct": 100.0 * pooled("collision_free"),
-                "solved_pct": 100.0 * pooled("solved"),
-                "mean_return": pooled("mean_return"),
-                "mean_gap": pooled("mean_gap"),
-            })
+            out.append(
+                {
+                    **setting,
+                    "runs": len(mine),
+                    "cases": int(cases.sum()),
+                    "collision_free_pct": 100.0 * pooled("collision_free"),
+                    "solved_pct": 100.0 * pooled("solved"),
+                    "mean_return": pooled("mean_return"),
+                    "mean_gap": pooled("mean_gap"),
+                }
+            )
         return out
 
     def plot(self, summary: list[dict[str, Any]], path: Path) -> Path:

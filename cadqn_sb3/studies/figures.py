@@ -42,12 +42,18 @@ def mission_figure(
         rows = [r for r in summary if series is None or r[series] == group]
         x = [r[x_axis] * x_scale for r in rows]
         label = None if series is None else f"{group}"
-        ax_t.errorbar(x, [r["time_mean_s"] for r in rows], yerr=[r["time_std_s"] for r in rows], marker="o", capsize=3, label=label)
+        ax_t.errorbar(
+            x, [r["time_mean_s"] for r in rows], yerr=[r["time_std_s"] for r in rows], marker="o", capsize=3, label=label
+        )
         ax_c.plot(x, [r["completed_pct"] for r in rows], marker="o", label=label)
     runs = sorted({r["runs"] for r in summary})
     limit = summary[0]["time_limit_s"] if summary else None
     ax_t.set(xlabel=x_label, ylabel="mission time, s (mean ± std)", title=title)
-    ax_c.set(xlabel=x_label, ylabel=f"missions completed within {limit:g} s, %" if limit else "missions completed, %", ylim=(-2, 102))
+    ax_c.set(
+        xlabel=x_label,
+        ylabel=f"missions completed within {limit:g} s, %" if limit else "missions completed, %",
+        ylim=(-2, 102),
+    )
     ax_c.set_title(f"runs per point: {', '.join(map(str, runs))}")
     integer_x = all(float(r[x_axis] * x_scale).is_integer() for r in summary)
     for ax in (ax_t, ax_c):

@@ -22,6 +22,7 @@ from cadqn_sb3.runtime.mission import run_mission
 from cadqn_sb3.studies.figures import mission_figure
 from cadqn_sb3.studies.study import setting_label
 
+
 def sample_std(values: np.ndarray) -> float:
     """The sample standard deviation (``ddof=1``) of ``values``; NaN for a single value,
     which has none (written ``nan`` in the summary, drawn without an error bar)."""
@@ -57,7 +58,7 @@ class MissionStudy:
     def settings(self) -> list[dict[str, Any]]:
         """Every combination of the axis values, first axis slowest."""
         names = list(self.axes_values)
-        return [dict(zip(names, combo)) for combo in itertools.product(*self.axes_values.values())]
+        return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*self.axes_values.values())]
 
     def config(self, setting: dict[str, Any]) -> MissionConfig:
         """The mission config of a setting."""
@@ -70,7 +71,9 @@ class MissionStudy:
     def run(self, setting: dict[str, Any], seed: int, resources: Any) -> dict[str, Any]:
         """One mission; ``resources`` is the :class:`PolicyPair` (for the planners that use it)."""
         cfg = self.config(setting)
-        result = run_mission(cfg, make_planner(cfg.planner, resources if cfg.planner in USES_POLICIES else None), seed).summary()
+        result = run_mission(
+            cfg, make_planner(cfg.planner, resources if cfg.planner in USES_POLICIES else None), seed
+        ).summary()
         row = dict(result["config"])
         row.update({k: v for k, v in result.items() if k not in _SKIP})
         return row
@@ -88,20 +91,22 @@ class MissionStudy:
             done = np.array([r["success"] == "True" for r in mine])
             times = np.array([float(r["simulated_time_s"]) for r in mine])
             completed = times[done]
-            out.append({
-                **setting,
-                "runs": len(mine),
-                "completed_pct": 100.0 * float(done.mean()),
-                "time_mean_s": float(times.mean()),
-                "time_std_s": sample_std(times),
-                "completion_mean_s": float(completed.mean()) if completed.size else None,
-                "completion_std_s": sample_std(completed) if completed.size else None,
-                "messages_mean": float(np.mean([float(r["messages"]) for r in mine])),
-                "collisions_total": int(sum(int(r["collisions"]) for r in mine)),
-                "interventions_mean": float(np.mean([float(r["safety_interventions"]) for r in mine])),
-                "distance_mean_m": float(np.mean([float(r["total_distance_m"]) for r in mine])),
-                "time_limit_s": float(json.loads(mine[0]["time_limit"])),
-            })
+            out.append(
+                {
+                    **setting,
+                    "runs": len(mine),
+                    "completed_pct": 100.0 * float(done.mean()),
+                    "time_mean_s": float(times.mean()),
+                    "time_std_s": sample_std(times),
+                    "completion_mean_s": float(completed.mean()) if completed.size else None,
+                    "completion_std_s": sample_std(completed) if completed.size else None,
+                    "messages_mean": float(np.mean([float(r["messages"]) for r in mine])),
+                    "collisions_total": int(sum(int(r["collisions"]) for r in mine)),
+                    "interventions_mean": float(np.mean([float(r["safety_interventions"]) for r in mine])),
+                    "distance_mean_m": float(np.mean([float(r["total_distance_m"]) for r in mine])),
+                    "time_limit_s": float(json.loads(mine[0]["time_limit"])),
+                }
+            )
         return out
 
     def plot(self, summary: list[dict[str, Any]], path: Path) -> Path:

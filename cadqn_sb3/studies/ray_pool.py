@@ -54,15 +54,19 @@ def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
     try:
         socket.create_connection(target, timeout=timeout).close()
     except OSError as err:
-        raise ValueError(f"--address: no Ray cluster answers at {address!r} ({err.strerror or err}; waited at most {timeout:g} s)") from None
+        raise ValueError(
+            f"--address: no Ray cluster answers at {address!r} ({err.strerror or err}; waited at most {timeout:g} s)"
+        ) from None
     import grpc  # a dependency of Ray
 
     channel = grpc.insecure_channel(f"{target[0]}:{target[1]}")
     try:
         grpc.channel_ready_future(channel).result(timeout=timeout)
     except grpc.FutureTimeoutError:
-        raise ValueError(f"--address: {address!r} accepts connections but does not speak gRPC as a Ray cluster does "
-                         f"(no answer in {timeout:g} s); is it the Ray head's port (default 6379) or its client port (10001)?") from None
+        raise ValueError(
+            f"--address: {address!r} accepts connections but does not speak gRPC as a Ray cluster does "
+            f"(no answer in {timeout:g} s); is it the Ray head's port (default 6379) or its client port (10001)?"
+        ) from None
     finally:
         channel.close()
 
@@ -103,8 +107,13 @@ def ray_pool(workers: int, initializer: Callable, initargs: tuple, address: str 
         if address is not None:
             check_reachable(address)
         try:
-            ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
+            ray.init(
+                address=address,
+                num_cpus=None if address else workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                configure_logging=False,
+            )
         except (ConnectionError, RuntimeError, ValueError) as err:
             raise ValueError(f"--address: cannot connect to a Ray cluster at {address!r}: {err}") from None
     from ray.util.multiprocessing import Pool

@@ -113,7 +113,9 @@ def lock_folder(out: Path) -> FileLock:
     try:
         lock.acquire(timeout=0)
     except Timeout:
-        raise ValueError(f"--out: another cadqn study is writing into {out}; wait for it to finish or choose another --out") from None
+        raise ValueError(
+            f"--out: another cadqn study is writing into {out}; wait for it to finish or choose another --out"
+        ) from None
     except OSError as err:
         raise ValueError(f"--out: cannot lock {out} ({err.strerror or err})") from None
     return lock
@@ -145,9 +147,14 @@ def _check_resume(study: Study, tasks: list[Task], rows: dict[tuple[str, int], d
         if task is None:
             continue
         if row["seed"] != task.seed:
-            raise ValueError(f"--seed: {store} was made with another study seed (run {task.run} has seed {row['seed']}, expected {task.seed}); use that --seed or another --out")
+            raise ValueError(
+                f"--seed: {store} was made with another study seed (run {task.run} has seed {row['seed']}, expected "
+                f"{task.seed}); use that --seed or another --out"
+            )
         if row[HASH_COLUMN] != task_hash(study, task):
-            raise ValueError(f"--out: {store} holds {key[0]} run {task.run} made with other settings; use the same options or another --out")
+            raise ValueError(
+                f"--out: {store} holds {key[0]} run {task.run} made with other settings; use the same options or another --out"
+            )
         done.add(key)
     return done
 
@@ -159,7 +166,9 @@ def _export(study: Study, tasks: list[Task], rows: dict[tuple[str, int], dict], 
     ordered = [rows[k] for k in sorted(rows, key=lambda k: (order.get(k[0], len(order)), k[0], k[1]))]
     columns = list(ordered[0]) if ordered else list(KEY_COLUMNS)
     if any(list(row) != columns for row in ordered):
-        raise ValueError(f"--out: {out} holds rows with other columns than this version's (made by another version?); use another --out")
+        raise ValueError(
+            f"--out: {out} holds rows with other columns than this version's (made by another version?); use another --out"
+        )
     table = write_table(out / f"{study.name}.csv", columns, ordered)
     planned = [text_row(rows[t.label, t.run]) for t in tasks if (t.label, t.run) in rows]
     summary = study.summarise(study.settings(), planned)
@@ -198,7 +207,9 @@ def run_study(
     try:
         store = _open_store(study, out)
         try:
-            return _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, store, executor, address)
+            return _run_locked(
+                study, runs, study_seed, out, workers, loader, progress, on_row, notice, store, executor, address
+            )
         finally:
             store.close()
     finally:
@@ -210,8 +221,10 @@ def _open_store(study: Study, out: Path) -> StudyStore:
     CSV alone cannot be resumed from: it is an export)."""
     path, table = out / f"{study.name}.db", out / f"{study.name}.csv"
     if not path.exists() and table.exists():
-        raise ValueError(f"--out: {table} exists without its study store {path.name} (made by an older version, or the store "
-                         "was removed); move the CSV away or choose another --out")
+        raise ValueError(
+            f"--out: {table} exists without its study store {path.name} (made by an older version, or the store "
+            "was removed); move the CSV away or choose another --out"
+        )
     try:
         return StudyStore(path, study.name)
     except ValueError as err:
@@ -230,7 +243,9 @@ def _pool(executor: str, workers: int, tasks: int, initargs: tuple, address: str
     return multiprocessing.get_context(method).Pool(min(workers, tasks), initializer=_init_worker, initargs=initargs)
 
 
-def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row, notice, store, executor, address) -> StudyOutput:
+def _run_locked(
+    study, runs, study_seed, out, workers, loader, progress, on_row, notice, store, executor, address
+) -> StudyOutput:
     tasks = plan(study, runs, study_seed)
     rows = store.rows(notice)
     done = _check_resume(study, tasks, rows, store.path)
@@ -243,7 +258,11 @@ def _run_locked(study, runs, study_seed, out, workers, loader, progress, on_row,
         results = pool.imap_unordered(_work, todo)
     else:
         results = (_execute(study, resources, t) for t in todo)
-    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress) if tqdm else None
+    bar = (
+        tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=study.name, unit="run", disable=not progress)
+        if tqdm
+        else None
+    )
     try:
         for row in results:
             rows[row["setting"], row["run"]] = store.add(row)

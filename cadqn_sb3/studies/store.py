@@ -81,7 +81,9 @@ class StudyStore:
         try:
             yield
         except sqlite3.Error as err:
-            raise ValueError(f"{self.path} is not a usable study store ({err}); move it away or choose another --out") from None
+            raise ValueError(
+                f"{self.path} is not a usable study store ({err}); move it away or choose another --out"
+            ) from None
 
     def _open(self, study: str) -> None:
         self._db.execute("PRAGMA synchronous = FULL")
@@ -113,8 +115,13 @@ class StudyStore:
         if edited:
             with self._errors(), self._db:  # one transaction, committed or rolled back
                 self._db.executemany("DELETE FROM runs WHERE setting IS ? AND run IS ?", edited)
-            shown = "; ".join(f"{s} run {r}" for s, r in edited[:4]) + (f"; and {len(edited) - 4} more" if len(edited) > 4 else "")
-            notice(f"{self.path}: {len(edited)} row(s) changed after they were stored (checksum mismatch), to be run again: {shown}")
+            shown = "; ".join(f"{s} run {r}" for s, r in edited[:4]) + (
+                f"; and {len(edited) - 4} more" if len(edited) > 4 else ""
+            )
+            notice(
+                f"{self.path}: {len(edited)} row(s) changed after they were stored (checksum mismatch), to be run again: "
+                f"{shown}"
+            )
         return intact
 
     def add(self, row: dict[str, Any]) -> dict[str, Any]:
@@ -123,7 +130,9 @@ class StudyStore:
         :meth:`rows` gives back on resume, so an export never depends on which it was)."""
         text = encode_row(row)
         with self._errors(), self._db:  # one transaction, committed or rolled back
-            self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)", (row["setting"], row["run"], text, checksum(text)))
+            self._db.execute(
+                "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)", (row["setting"], row["run"], text, checksum(text))
+            )
         return json.loads(text)
 
     def close(self) -> None:
@@ -137,4 +146,3 @@ def _decode(text: str) -> dict[str, Any] | None:
     except ValueError:
         return None
     return row if isinstance(row, dict) else None
-

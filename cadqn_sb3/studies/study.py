@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+
 def setting_label(setting: dict[str, Any]) -> str:
     """The text key of a setting: ``axis=value`` pairs in axis order, comma-separated."""
     return ",".join(f"{k}={v}" for k, v in setting.items())
@@ -46,8 +47,9 @@ class Task:
 class Study(Protocol):
     """A study of the paper.
 
-    ``describe`` names everything a result depends on (resume checks it); ``run`` executes one task with the worker's ``resources`` (what ``load`` returned,
-    loaded once per worker process) and returns the row's result columns; ``summarise``
+    ``describe`` names everything a result depends on (resume checks it); ``run`` executes
+    one task with the worker's ``resources`` (what ``load`` returned, loaded once per
+    worker process) and returns the row's result columns; ``summarise``
     turns the table (text values) into one summary row per setting; ``plot`` draws it.
     """
 

@@ -39,8 +39,10 @@ class BestResponseSearch:
         self.counts = tuple(games.tables)
         self.sweeps = 0
         # per count: the states where each input occurs (static), as a CSR over inputs
-        self._input_states = {n: _csr(games.decision_input[t.decision].reshape(len(t.decision), -1), len(games.inputs))
-                              for n, t in games.tables.items()}
+        self._input_states = {
+            n: _csr(games.decision_input[t.decision].reshape(len(t.decision), -1), len(games.inputs))
+            for n, t in games.tables.items()
+        }
         n_starts = {n: len(t.starts) for n, t in games.tables.items()}
         self._returns = {n: np.zeros(p) for n, p in n_starts.items()}
         self._visited = {n: np.full((p, games.max_steps), -1) for n, p in n_starts.items()}
@@ -76,7 +78,7 @@ class BestResponseSearch:
     def _where(self, n: int, u: int) -> np.ndarray:
         """The states of count ``n`` where input ``u`` occurs."""
         ptr, states = self._input_states[n]
-        return states[ptr[u]:ptr[u + 1]]
+        return states[ptr[u] : ptr[u + 1]]
 
     def _affected(self, n: int, where: np.ndarray) -> np.ndarray:
         """Starts of count ``n`` whose game may pass one of the states ``where`` (all that

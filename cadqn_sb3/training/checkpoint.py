@@ -69,14 +69,18 @@ def global_reference(data: bytes) -> tuple[str, str]:
     opcodes are parsed, never executed."""
     try:
         ops = [(op.name, arg) for op, arg, _ in pickletools.genops(data)]
-    except Exception as err:  # noqa: BLE001 - untrusted bytes: any parse failure is a bad entry
+    except Exception as err:  # untrusted bytes: any parse failure is a bad entry
         raise CheckpointError(f"not a pickle ({err})") from None
     ops = [o for o in ops if o[0] not in ("PROTO", "FRAME", "MEMOIZE", "PUT", "BINPUT", "LONG_BINPUT")]
     names = [o[0] for o in ops]
     if names == ["GLOBAL", "STOP"]:
         module, _, name = str(ops[0][1]).partition(" ")
         return module, name
-    if len(ops) == 4 and names[2:] == ["STACK_GLOBAL", "STOP"] and all(n in ("SHORT_BINUNICODE", "BINUNICODE", "UNICODE") for n in names[:2]):
+    if (
+        len(ops) == 4
+        and names[2:] == ["STACK_GLOBAL", "STOP"]
+        and all(n in ("SHORT_BINUNICODE", "BINUNICODE", "UNICODE") for n in names[:2])
+    ):
         return str(ops[0][1]), str(ops[1][1])
     raise CheckpointError("the entry is not a plain class reference")
 
@@ -148,15 +152,19 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     kwargs = _policy_kwargs(data, cls)
     try:
         state_dict = th.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - untrusted bytes: torch raises many kinds
-        raise CheckpointError(f"policy.pth is not a plain tensor file ({type(err).__name__}: {str(err).splitlines()[0][:200]})") from None
+    except Exception as err:  # untrusted bytes: torch raises many kinds
+        raise CheckpointError(
+            f"policy.pth is not a plain tensor file ({type(err).__name__}: {str(err).splitlines()[0][:200]})"
+        ) from None
     check_finite(state_dict)
     first = state_dict.get("q_net.q_net.layer1.weight")
     if not isinstance(first, th.Tensor) or first.ndim != 2:
         raise CheckpointError("policy.pth has no q_net.q_net.layer1.weight matrix")
     input_size = int(first.shape[1])
     if input_size not in INPUT_SIZES[kwargs["architecture"]]:
-        raise CheckpointError(f"a {kwargs['architecture']} network reads {INPUT_SIZES[kwargs['architecture']]} inputs, this one {input_size}")
+        raise CheckpointError(
+            f"a {kwargs['architecture']} network reads {INPUT_SIZES[kwargs['architecture']]} inputs, this one {input_size}"
+        )
     observation_space = spaces.Dict(
         {"action_mask": spaces.MultiBinary(5), "state": spaces.Box(-1.0, 1.0, (input_size,), dtype="float32")}
     )
@@ -218,7 +226,7 @@ def load_model(path: Path, trust: bool = False):
 
     try:
         model = DQN.load(path, device="cpu")
-    except Exception as err:  # noqa: BLE001 - SB3 raises many kinds on a file it cannot read
+    except Exception as err:  # SB3 raises many kinds on a file it cannot read
         raise ValueError(f"{path} is not a loadable SB3 DQN checkpoint ({type(err).__name__}: {err})") from None
     try:
         check_finite(model.policy.state_dict())

@@ -73,7 +73,7 @@ def evaluate_conflict(
             still = []
             for row, g in enumerate(live):
                 game = games[g]
-                _, rewards, terms, truncs, infos = game.step(dict(zip(game.agents, actions[row].tolist())))
+                _, rewards, terms, truncs, infos = game.step(dict(zip(game.agents, actions[row].tolist(), strict=False)))
                 first = game.possible_agents[0]
                 totals[g] += rewards[first]
                 if terms[first] or truncs[first]:
@@ -133,8 +133,12 @@ MASKED_COUNTS = (0, 2)
 
 
 def evaluate_actor(
-    actor: Actor, game: str, episodes: int, seed: int,
-    robots: Sequence[int] = ROBOT_COUNTS, masked: Sequence[int] = MASKED_COUNTS,
+    actor: Actor,
+    game: str,
+    episodes: int,
+    seed: int,
+    robots: Sequence[int] = ROBOT_COUNTS,
+    masked: Sequence[int] = MASKED_COUNTS,
 ) -> list[ConflictScore] | list[ConflictFreeScore]:
     """The scores ``cadqn evaluate`` reports: one per robot count (conflict game, the
     draws seeded ``seed + n``) or per masked-node count (conflict-free, ``seed + m``).
@@ -159,18 +163,28 @@ def score_table(scores: Sequence[ConflictScore] | Sequence[ConflictFreeScore]) -
         ]
     else:
         lines = [f"{'masked':>6} {'episodes':>8} {'reached':>8} {'path/shortest':>13} {'return':>8}"]
-        lines += [f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}" for s in scores]
+        lines += [
+            f"{s.n_masked:>6} {s.episodes:>8} {s.reached:>8.2%} {s.mean_path_ratio:>13.3f} {s.mean_return:>8.3f}"
+            for s in scores
+        ]
     return "\n".join(lines)
 
 
-def evaluation_report(checkpoint: str, actor, seed: int, scores: Sequence[ConflictScore] | Sequence[ConflictFreeScore]) -> dict:
+def evaluation_report(
+    checkpoint: str, actor, seed: int, scores: Sequence[ConflictScore] | Sequence[ConflictFreeScore]
+) -> dict:
     """The JSON report of ``cadqn evaluate --json``: what was scored and its scores.
 
     :param checkpoint: the checkpoint's path as the report names it.
     :param actor: the scored actor (its ``game`` and ``obs_mode`` are recorded).
     """
-    return {"checkpoint": checkpoint, "game": actor.game, "obs_mode": actor.obs_mode, "seed": seed,
-            "scores": [asdict(s) for s in scores]}
+    return {
+        "checkpoint": checkpoint,
+        "game": actor.game,
+        "obs_mode": actor.obs_mode,
+        "seed": seed,
+        "scores": [asdict(s) for s in scores],
+    }
 
 
 class SB3Actor:

@@ -163,9 +163,9 @@ class ExactGames:
         self.decision_input = self.decision_input.reshape(-1)
         self.tables: dict[int, CountTable] = {}
         offset = 0
-        for n, (states, pieces) in zip(counts, raw):
+        for n, (states, pieces) in zip(counts, raw, strict=True):
             size = states.shape[0] * n
-            self.tables[n] = CountTable(n_robots=n, decision=inverse[offset:offset + size].reshape(-1, n), **pieces)
+            self.tables[n] = CountTable(n_robots=n, decision=inverse[offset : offset + size].reshape(-1, n), **pieces)
             offset += size
 
     @property
@@ -238,8 +238,10 @@ def _enumerate(n: int, obs_mode: str) -> tuple[np.ndarray, dict]:
     index = {c: k for k, c in enumerate(configurations(n))}
     goal_config = np.array([index[tuple(goal_node(x) for x in t)] for t in target_tuples])
     # the placements a game with goals g can be in before a step: every one g is reachable from, but g
-    before = {g: [index[c] for c in sorted(distances_from(configurations(n)[g])) if c != configurations(n)[g]]
-              for g in set(goal_config.tolist())}
+    before = {
+        g: [index[c] for c in sorted(distances_from(configurations(n)[g])) if c != configurations(n)[g]]
+        for g in set(goal_config.tolist())
+    }
     state_tuple = np.concatenate([np.full(len(before[g]), t) for t, g in enumerate(goal_config)])
     state_placement = np.concatenate([before[g] for g in goal_config]).astype(np.int64)
     state_index = np.full(len(targets) * len(configs), -1)
@@ -251,11 +253,17 @@ def _enumerate(n: int, obs_mode: str) -> tuple[np.ndarray, dict]:
     start = [configurations(n)[c] for c in state_placement]
     goals = [configurations(n)[goal_config[t]] for t in state_tuple]
     weight = np.array([1.0 / (len(configs) * len(goal_choices(c)) * len(CLOCKWISE) ** n) for c in start])
-    optimal = np.array([SUCCESS_REWARD + STEP_REWARD * (steps_to_goal(c, g) - 1) for c, g in zip(start, goals)])
+    optimal = np.array([SUCCESS_REWARD + STEP_REWARD * (steps_to_goal(c, g) - 1) for c, g in zip(start, goals, strict=True)])
     pieces = {
-        "configs": configs, "targets": targets, "goal_config": goal_config, "state_tuple": state_tuple,
-        "state_placement": state_placement, "state_index": state_index,
-        "starts": np.arange(len(state_tuple)), "weight": weight, "optimal": optimal,
+        "configs": configs,
+        "targets": targets,
+        "goal_config": goal_config,
+        "state_tuple": state_tuple,
+        "state_placement": state_placement,
+        "state_index": state_index,
+        "starts": np.arange(len(state_tuple)),
+        "weight": weight,
+        "optimal": optimal,
     }
     return keys, pieces
 
@@ -275,7 +283,7 @@ def behaviours(games: ExactGames) -> list[tuple[np.ndarray, np.ndarray]]:
     bounds = np.searchsorted(games.decision_input[by_input], np.arange(len(games.inputs) + 1))
     out = []
     for u in range(len(games.inputs)):
-        dec = by_input[bounds[u]:bounds[u + 1]]
+        dec = by_input[bounds[u] : bounds[u + 1]]
         masks = NODE_MASK[games.decision_corner[dec]]  # (k, 5)
         choice = np.where(masks[None], rank[:, None, :], 99).argmin(axis=2)  # (120, k)
         out.append((dec, np.unique(choice, axis=0)))

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cadqn_sb3.core.arguments import OneLineParser, add_trust_checkpoint
 from cadqn_sb3.core import CONFLICT_STATE_SIZE
+from cadqn_sb3.core.arguments import OneLineParser, add_trust_checkpoint
 from cadqn_sb3.core.observation import network_input_size
 from cadqn_sb3.envs.conflict_board import NODE_MASK
 from cadqn_sb3.files import check_output_folder, check_outputs, write_bytes, write_text
@@ -47,7 +47,6 @@ from cadqn_sb3.training.exact_play import (
     ExactGames,
     decisions_of,
 )
-
 
 PROG = "python -m cadqn_sb3.training.fine_tune"
 #: The files written into ``--folder``: the fine-tuned checkpoint, the record of the rounds.
@@ -179,8 +178,10 @@ def fine_tune(model, config: FineTuneConfig, games: ExactGames | None = None, pr
         scores = [asdict(games.score(fitted, n)) for n in config.counts]
         records.append(RoundRecord(before, [f.objective() for f in found], best.sweeps, changed, steps, missed, scores))
         if progress:
-            print(f"round {r + 1}: objective {before:.4f} -> {best.objective():.4f} (best of {config.restarts} searches, "
-                  f"{changed} choices changed); fit {steps} steps, {missed} choices missed; " + score_line(scores))
+            print(
+                f"round {r + 1}: objective {before:.4f} -> {best.objective():.4f} (best of {config.restarts} searches, "
+                f"{changed} choices changed); fit {steps} steps, {missed} choices missed; " + score_line(scores)
+            )
         if not changed and not missed:
             break
     model.policy.q_net_target.load_state_dict(model.policy.q_net.state_dict())
@@ -189,7 +190,9 @@ def fine_tune(model, config: FineTuneConfig, games: ExactGames | None = None, pr
 
 def score_line(scores: list[dict]) -> str:
     """``n robots: collision-free / solved / gap`` for each count, in one line."""
-    return "; ".join(f"{s['n_robots']}: {100 * s['collision_free']:.2f} % / {100 * s['solved']:.2f} % / {s['mean_gap']:.4f}" for s in scores)
+    return "; ".join(
+        f"{s['n_robots']}: {100 * s['collision_free']:.2f} % / {100 * s['solved']:.2f} % / {s['mean_gap']:.4f}" for s in scores
+    )
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -208,13 +211,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     add_trust_checkpoint(parser)
     args = parser.parse_args(argv)
     if not args.model.is_file():
-        parser.error(f"checkpoint {args.model} is not a regular file" if args.model.exists() else f"checkpoint not found: {args.model}")
+        parser.error(
+            f"checkpoint {args.model} is not a regular file" if args.model.exists() else f"checkpoint not found: {args.model}"
+        )
     for name in ("restarts", "max_sweeps", "rounds", "fit_steps"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if not (args.learning_rate > 0 and args.collision_reward < 0 and args.seed >= 0):
-        parser.error(f"need --learning-rate > 0, --collision-reward < 0 and --seed >= 0, got "
-                     f"{args.learning_rate}, {args.collision_reward}, {args.seed}")
+        parser.error(
+            f"need --learning-rate > 0, --collision-reward < 0 and --seed >= 0, got "
+            f"{args.learning_rate}, {args.collision_reward}, {args.seed}"
+        )
     try:
         check_output_folder(args.folder, "--folder")
         check_outputs((("--folder", args.folder / name) for name in OUTPUTS), (("model", args.model),))

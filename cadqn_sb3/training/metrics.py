@@ -15,7 +15,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 #: The scalars this callback writes (documented in docs/training.md, "TensorBoard").
 TAGS = {"collision_rate": "cadqn/collision_rate_100"}
 #: SB3's own scalars of the convergence study, beside them.
-SB3_TAGS = {"mean_return": "rollout/ep_rew_mean", "episode_length": "rollout/ep_len_mean", "success_rate": "rollout/success_rate"}
+SB3_TAGS = {
+    "mean_return": "rollout/ep_rew_mean",
+    "episode_length": "rollout/ep_len_mean",
+    "success_rate": "rollout/success_rate",
+}
 
 
 class EpisodeMetricsCallback(BaseCallback):
@@ -30,7 +34,7 @@ class EpisodeMetricsCallback(BaseCallback):
         self.collisions: deque[bool] = deque(maxlen=window)
 
     def _on_step(self) -> bool:
-        for done, info in zip(self.locals["dones"], self.locals["infos"]):
+        for done, info in zip(self.locals["dones"], self.locals["infos"], strict=False):
             if done and "episode" in info:
                 self.collisions.append(bool(info.get("collision", False)))
                 self.logger.record(TAGS["collision_rate"], float(np.mean(self.collisions)))

@@ -8,6 +8,9 @@ import warnings
 from cadqn_sb3.export.pretrained import main
 
 if __name__ == "__main__":
-    warnings.warn("python -m cadqn_sb3.training.pretrained is deprecated: use python -m cadqn_sb3.export.pretrained",
-                  FutureWarning, stacklevel=1)
+    warnings.warn(
+        "python -m cadqn_sb3.training.pretrained is deprecated: use python -m cadqn_sb3.export.pretrained",
+        FutureWarning,
+        stacklevel=1,
+    )
     sys.exit(main())

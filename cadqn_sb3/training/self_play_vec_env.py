@@ -48,7 +48,7 @@ class SelfPlayVecEnv(VecEnvWrapper):
         batch = {key: np.concatenate([o[key] for o in obs]) for key in obs[0]}
         actions = self.teammates.greedy(batch)
         start = 0
-        for game, o in zip(self._games, obs):
+        for game, o in zip(self._games, obs, strict=True):
             stop = start + len(o["action_mask"])
             game.set_next_teammate_actions(self.teammates.explored(actions[start:stop], o["action_mask"]))
             start = stop
