@@ -7,9 +7,8 @@ PY := $(VENV)/bin/python
 CONSTRAINTS ?= constraints/cpu.txt
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
-# What `make lint` checks: the paths whose findings are fixed. The package and the
-# mission benchmarks join when theirs are; then this is `.`.
-LINT_PATHS ?= tests scripts examples $(filter-out benchmarks/mission_%.py,$(wildcard benchmarks/*.py))
+# What `make lint` checks: the whole tree (pyproject.toml's extend-exclude lists what is not yet).
+LINT_PATHS ?= .
 
 .PHONY: install demo test test-slow lint train promote bench docs clean
 

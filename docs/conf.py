@@ -42,7 +42,10 @@ autodoc_inherit_docstrings = False  # not Gymnasium's or SB3's docstrings on our
 # -n (make docs): every cross-reference must resolve, except into the libraries the
 # package builds on, which this offline build does not link to.
 nitpick_ignore_regex = [
-    (r"py:.*", r"(numpy|np|torch|nn|gymnasium|gym|stable_baselines3|pettingzoo|collections|pathlib|enum|typing|argparse)(\..*)?"),
+    (
+        r"py:.*",
+        r"(numpy|np|torch|nn|gymnasium|gym|stable_baselines3|pettingzoo|collections|pathlib|enum|typing|argparse)(\..*)?",
+    ),
     (r"py:class", r"QNetwork|DictReplayBuffer"),  # SB3's, by their short names
     # type aliases and a path constant named in docstrings, not public API
     (r"py:data", r"(cadqn_sb3\.envs\.conflict_env\.)?TeammatePolicy|MissionTeammates|ZOO_DIR|TRACE_KEYS"),

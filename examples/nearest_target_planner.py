@@ -63,8 +63,10 @@ def main() -> None:
     config = MissionConfig(n_robots=args.robots)
     for name, planner in [("nearest target", NearestTargetPlanner()), ("CA-DQN", CadqnPlanner(load_policy_pair()))]:
         summary = run_mission(config, planner, seed=args.seed).summary()
-        print(f"{name:>14}: complete {summary['success']}, time {summary['simulated_time_s']:.1f} s, "
-              f"close pairs {summary['collisions']}")
+        print(
+            f"{name:>14}: complete {summary['success']}, time {summary['simulated_time_s']:.1f} s, "
+            f"close pairs {summary['collisions']}"
+        )
 
 
 if __name__ == "__main__":

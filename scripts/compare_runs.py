@@ -52,16 +52,33 @@ def checks(a: Path, b: Path) -> list[tuple[str, bool]]:
     out = []
     for stage in sorted(finished_stages(a).keys() & finished_stages(b).keys()):
         for name in ("best_model.zip", *(p.name for p in finished_stages(a)[stage])):
-            out.append((f"{stage}/{name} weights", same_arrays(zip_weights(a / "logs" / stage / name),
-                                                                zip_weights(b / "logs" / stage / name))))
-        out.append((f"{stage}/evaluations.npz", same_arrays(npz_arrays(a / "logs" / stage / "evaluations.npz"),
-                                                            npz_arrays(b / "logs" / stage / "evaluations.npz"))))
+            out.append(
+                (
+                    f"{stage}/{name} weights",
+                    same_arrays(zip_weights(a / "logs" / stage / name), zip_weights(b / "logs" / stage / name)),
+                )
+            )
+        out.append(
+            (
+                f"{stage}/evaluations.npz",
+                same_arrays(
+                    npz_arrays(a / "logs" / stage / "evaluations.npz"), npz_arrays(b / "logs" / stage / "evaluations.npz")
+                ),
+            )
+        )
     for policy in sorted(p.parent.name for p in (a / "pretrained").glob("*/evaluation.json")):
         there = b / "pretrained" / policy
         if (there / "evaluation.json").is_file():
             here = a / "pretrained" / policy
-            out.append((f"{policy}/evaluation.json", (here / "evaluation.json").read_bytes() == (there / "evaluation.json").read_bytes()))
-            out.append((f"{policy}/policy.npz arrays", same_arrays(npz_arrays(here / "policy.npz"), npz_arrays(there / "policy.npz"))))
+            out.append(
+                (
+                    f"{policy}/evaluation.json",
+                    (here / "evaluation.json").read_bytes() == (there / "evaluation.json").read_bytes(),
+                )
+            )
+            out.append(
+                (f"{policy}/policy.npz arrays", same_arrays(npz_arrays(here / "policy.npz"), npz_arrays(there / "policy.npz")))
+            )
     return out
 
 
@@ -72,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     results = checks(args.a, args.b)
     if not results:
-        print(f"nothing to compare: the runs share no trained stage or packaged policy", file=sys.stderr)
+        print("nothing to compare: the runs share no trained stage or packaged policy", file=sys.stderr)
         return 2
     for what, same in results:
         print(f"{'identical' if same else 'DIFFERENT'}  {what}")

@@ -59,7 +59,11 @@ def layers_for(game: str, input_size: int) -> list[dict]:
     """The layer list of the paper's networks, as ``cadqn export`` writes it."""
     if game == "conflict_free":
         w1, w2 = WIDTHS[game]
-        return [dense("layer1", "input", input_size, w1), dense("layer2", "layer1", w1, w2), dense("output", "layer2", w2, 5, "linear")]
+        return [
+            dense("layer1", "input", input_size, w1),
+            dense("layer2", "layer1", w1, w2),
+            dense("output", "layer2", w2, 5, "linear"),
+        ]
     w1, w2, w3, w5 = WIDTHS[game]
     return [
         dense("layer1", "input", input_size, w1),
@@ -93,7 +97,9 @@ def make_policy(game: str = "conflict", obs_mode: str = "extended", head: str = 
     arrays = {}
     for layer in header["layers"]:
         if layer["op"] == "dense":
-            arrays[f"{layer['name']}.weight"] = rng.normal(size=(layer["out_features"], layer["in_features"])).astype(np.float32)
+            arrays[f"{layer['name']}.weight"] = rng.normal(size=(layer["out_features"], layer["in_features"])).astype(
+                np.float32
+            )
             if bias:
                 arrays[f"{layer['name']}.bias"] = rng.normal(size=layer["out_features"]).astype(np.float32)
     return header, arrays
@@ -128,14 +134,19 @@ def npz_bytes(arrays: dict) -> bytes:
     return buffer.getvalue()
 
 
-def write_legacy_policy(folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True) -> Path:
+def write_legacy_policy(
+    folder: Path, header: dict, weights: bytes | dict, name: str = "policy", fix_hash: bool = True
+) -> Path:
     """Write ``header`` and ``weights`` (an ``.npz``'s bytes or arrays) as ``folder/name.*``;
     with ``fix_hash`` the header gets the weights' true SHA-256. Returns the header path."""
     folder.mkdir(parents=True, exist_ok=True)
     data = npz_bytes(weights) if isinstance(weights, dict) else weights
     (folder / f"{name}.npz").write_bytes(data)
     if fix_hash and isinstance(header.get("weights"), dict):
-        header = {**header, "weights": {**header["weights"], "file": f"{name}.npz", "sha256": hashlib.sha256(data).hexdigest()}}
+        header = {
+            **header,
+            "weights": {**header["weights"], "file": f"{name}.npz", "sha256": hashlib.sha256(data).hexdigest()},
+        }
     path = folder / f"{name}.json"
     path.write_text(json.dumps(header))
     return path
@@ -175,7 +186,6 @@ def with_value(header: dict, path: tuple, value) -> dict:
     return out
 
 
-
 def load_error_with_a_fifo_at(path: Path, fifo: Path) -> str:
     """The PolicyFileError of ``load(path)`` with a FIFO made at ``fifo`` (a file it reads);
     fails the test if ``load`` blocks on it."""
@@ -186,7 +196,13 @@ def load_error_with_a_fifo_at(path: Path, fifo: Path) -> str:
         fifo.unlink()
     os.mkfifo(fifo)
     result = {}
-    worker = threading.Thread(target=lambda: result.update(err=pytest.raises(PolicyFileError, load, path)), daemon=True)
+
+    def load_and_catch():
+        with pytest.raises(PolicyFileError) as err:
+            load(path)
+        result["err"] = err
+
+    worker = threading.Thread(target=load_and_catch, daemon=True)
     worker.start()
     worker.join(10)
     if worker.is_alive():  # unblock the reader so the test process can end
@@ -222,7 +238,19 @@ def tiny_study_argv(runs: int, robots: tuple[int, ...]) -> list[str]:
 
 ROOT = Path(__file__).resolve().parents[1]
 #: What a copy of the source tree for a wheel build leaves out.
-NOT_SHIPPED = (".git", ".venv", "logs", "runs", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis")
+NOT_SHIPPED = (
+    ".git",
+    ".venv",
+    "logs",
+    "runs",
+    "out",
+    "build",
+    "dist",
+    "*.egg-info",
+    "__pycache__",
+    ".pytest_cache",
+    ".hypothesis",
+)
 
 
 def build_wheel(work: Path) -> Path:

@@ -23,10 +23,10 @@ import cadqn_sb3
 from cadqn_sb3 import cli
 from cadqn_sb3.core import Action
 from cadqn_sb3.envs import ConflictEnv, ConflictFreeEnv, ConflictGame
-from cadqn_sb3.studies.runner import LOCK_NAME
 from cadqn_sb3.envs.conflict_instances import ConflictInstance
 from cadqn_sb3.portable import PRETRAINED_DIR
 from cadqn_sb3.runtime.mission import MissionConfig
+from cadqn_sb3.studies.runner import LOCK_NAME
 
 CONFLICT_POLICY = str(PRETRAINED_DIR / "conflict_extended" / "policy.safetensors")
 LEGACY_POLICY = Path(__file__).resolve().parent / "data" / "legacy_policies" / "conflict_free" / "policy.json"
@@ -248,7 +248,7 @@ def test_the_real_command_refuses_in_one_line_within_10_s_and_bounded_memory(arg
 
 def test_a_legal_250_character_output_name_is_written(tmp_path, capsys):
     path = tmp_path / ("n" * 245 + ".json")
-    code, out, err, _ = run_in_process(["mission", *QUICK, "--json", str(path)], capsys)
+    code, _, err, _ = run_in_process(["mission", *QUICK, "--json", str(path)], capsys)
     assert code == 0, err
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
 
@@ -553,7 +553,7 @@ def test_a_trace_of_30000_robots_is_refused_by_containment_in_one_line_not_a_mem
     from cadqn_sb3.runtime.trace import containment, load_trace, save_trace
 
     trace = small_trace(n=30_000)
-    with pytest.raises(ValueError, match="^containment: robots: a trace holds at most 100 robots .*, got 30000$"):
+    with pytest.raises(ValueError, match=r"^containment: robots: a trace holds at most 100 robots .*, got 30000$"):
         containment(trace)
     with pytest.raises(ValueError, match="at most 100 robots"):
         load_trace(save_trace(trace, tmp_path / "t.npz"))
@@ -593,5 +593,5 @@ def test_load_trace_refuses_what_is_not_a_regular_file_at_once(tmp_path, deadlin
 
     path = tmp_path / "t.npz"
     os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
-    with deadline(5), pytest.raises(ValueError, match="t.npz is not a regular file"):
+    with deadline(5), pytest.raises(ValueError, match=r"t\.npz is not a regular file"):
         load_trace(path)

@@ -154,15 +154,34 @@ def test_oversized_members_are_refused_before_they_are_read(clean, tmp_path, mon
 def fine_tune_main(ckpt: Path, folder: Path, *extra: str) -> int:
     from cadqn_sb3.training import fine_tune
 
-    return fine_tune.main([str(ckpt), "-f", str(folder), "--rounds", "1", "--restarts", "1", "--max-sweeps", "1",
-                           "--fit-steps", "5", "--no-progress", *extra])
+    return fine_tune.main(
+        [
+            str(ckpt),
+            "-f",
+            str(folder),
+            "--rounds",
+            "1",
+            "--restarts",
+            "1",
+            "--max-sweeps",
+            "1",
+            "--fit-steps",
+            "5",
+            "--no-progress",
+            *extra,
+        ]
+    )
 
 
 def test_fine_tune_refuses_a_payload_where_the_reader_looks_and_never_runs_it(clean, tmp_path, capsys):
     ckpt, canary = hostile(clean, tmp_path, "policy_class")
     assert fine_tune_main(ckpt, tmp_path / "tuned") == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "policy_class: the entry is not a plain class reference" in err and "--trust-checkpoint" in err, err
+    assert (
+        err.count("\n") == 1
+        and "policy_class: the entry is not a plain class reference" in err
+        and "--trust-checkpoint" in err
+    ), err
     assert not canary.exists() and not (tmp_path / "tuned" / "best_model.zip").exists()
 
 
@@ -225,5 +244,7 @@ def test_fine_tune_refuses_an_output_over_its_input_before_the_work(clean, tmp_p
     with pytest.raises(SystemExit) as stop:
         fine_tune_main(start, tmp_path)
     err = capsys.readouterr().err
-    assert stop.value.code == 2 and err.count("\n") == 1 and "is the model input; an output must not overwrite an input" in err, err
+    assert (
+        stop.value.code == 2 and err.count("\n") == 1 and "is the model input; an output must not overwrite an input" in err
+    ), err
     assert start.read_bytes() == clean.read_bytes()

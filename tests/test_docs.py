@@ -17,8 +17,17 @@ from cadqn_sb3.runtime import Commands, MissionConfig, Planner, run_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PACKAGES = ["cadqn_sb3.runtime", "cadqn_sb3.envs", "cadqn_sb3.portable", "cadqn_sb3.policies", "cadqn_sb3.training",
-            "cadqn_sb3.baselines", "cadqn_sb3.studies", "cadqn_sb3.core", "cadqn_sb3.export"]
+PACKAGES = [
+    "cadqn_sb3.runtime",
+    "cadqn_sb3.envs",
+    "cadqn_sb3.portable",
+    "cadqn_sb3.policies",
+    "cadqn_sb3.training",
+    "cadqn_sb3.baselines",
+    "cadqn_sb3.studies",
+    "cadqn_sb3.core",
+    "cadqn_sb3.export",
+]
 #: the pages' Python examples that run whole missions or load torch (seconds each)
 SLOW_EXAMPLES = {"runtime.md", "pretrained.md"}
 
@@ -60,8 +69,14 @@ def python_examples() -> list:
 @pytest.mark.parametrize("block", python_examples())
 def test_the_pages_python_examples_run(block, tmp_path):
     (tmp_path / "cadqn_sb3").symlink_to(ROOT / "cadqn_sb3")  # the pages' paths are a clone's
-    out = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                         env={"MPLBACKEND": "Agg", "PATH": str(Path(sys.executable).parent)})
+    out = subprocess.run(
+        [sys.executable, "-c", block],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"MPLBACKEND": "Agg", "PATH": str(Path(sys.executable).parent)},
+    )
     assert out.returncode == 0, out.stderr[-3000:]
 
 
@@ -91,8 +106,12 @@ def test_the_custom_planner_commands_every_robot_to_a_world_point(example):
 
 @pytest.mark.slow
 def test_the_custom_planner_example_runs_as_its_page_shows():
-    out = subprocess.run([sys.executable, str(ROOT / "examples" / "nearest_target_planner.py"), "--robots", "6",
-                          "--seed", "1"], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "nearest_target_planner.py"), "--robots", "6", "--seed", "1"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     shown = (DOCS / "runtime.md").read_text().split("$ python examples/nearest_target_planner.py --robots 6 --seed 1\n")[1]
     assert out.stdout == shown.split("```")[0]

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from safetensors import safe_open
 import torch as th
 import yaml
+from safetensors import safe_open
 from stable_baselines3 import DQN
 
 import cadqn_sb3
@@ -60,7 +60,9 @@ def test_weights_are_plain_float32_tensors_named_by_layer_with_the_header_as_met
     header, path = exported
     assert path.suffix == ".safetensors" and "weights" not in header
     with safe_open(path, framework="numpy") as f:  # any safetensors reader, no torch
-        assert sorted(f.keys()) == sorted(f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias"))
+        assert sorted(f.keys()) == sorted(
+            f"{n}.{p}" for n in ("layer1", "layer2", "layer3", "layer5", "output") for p in ("weight", "bias")
+        )
         assert f.get_tensor("layer5.weight").shape == (5, 14) and f.get_tensor("layer5.weight").dtype == np.float32
         assert json.loads(f.metadata()["cadqn_policy"]) == header
 

@@ -171,4 +171,5 @@ def test_each_shipped_policy_gives_its_legacy_files_q_values_bit_for_bit_on_ever
     assert new.q_values(x).tobytes() == old.q_values(x).tobytes()
     np.testing.assert_array_equal(new.act(states, masks), old.act(states, masks))
     assert {k: v for k, v in old.header.items() if k not in ("format_version", "weights")} == {
-        k: v for k, v in new.header.items() if k != "format_version"}
+        k: v for k, v in new.header.items() if k != "format_version"
+    }

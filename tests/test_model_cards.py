@@ -39,7 +39,7 @@ def test_the_card_parses_with_its_license_and_one_metric_per_score(name):
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_the_card_gives_current_upload_commands_and_each_stages_steps(name):
     text = (PRETRAINED_DIR / name / "README.md").read_text()
-    assert "hf auth login" in text and f"hf upload <user>/" in text and "huggingface-cli" not in text
+    assert "hf auth login" in text and "hf upload <user>/" in text and "huggingface-cli" not in text
     stages = json.loads((PRETRAINED_DIR / name / "provenance.json").read_text())["stages"]
     for stage in stages:
         assert f"| `{stage['stage']}` | {stage['n_timesteps']:,} |" in text
@@ -63,16 +63,19 @@ def test_the_old_packaging_command_still_refreshes_the_cards_with_a_warning(tmp_
     out = tmp_path / "pretrained"
     shutil.copytree(PRETRAINED_DIR, out, symlinks=True)
     (out / "conflict_free" / "README.md").write_text("stale\n")
-    done = subprocess.run([sys.executable, "-m", "cadqn_sb3.training.pretrained", "--refresh", "--out", str(out),
-                           "--only", "conflict_free"], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.training.pretrained", "--refresh", "--out", str(out), "--only", "conflict_free"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     assert "deprecated: use python -m cadqn_sb3.export.pretrained" in done.stderr
     assert (out / "conflict_free" / "README.md").read_text() == model_card("conflict_free", out)
 
 
 def test_packaging_needs_a_run_folder_unless_it_only_refreshes(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "cadqn_sb3.export.pretrained"], capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run([sys.executable, "-m", "cadqn_sb3.export.pretrained"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "--logs and --out are required" in done.stderr
 
 
@@ -122,6 +125,7 @@ def test_promote_prints_the_diff_then_copies_and_dry_run_copies_nothing(run_and_
 
 
 def test_promote_refuses_a_folder_without_packaged_policies(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "cadqn_sb3.export.promote", str(tmp_path)], capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "cadqn_sb3.export.promote", str(tmp_path)], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "no packaged policy" in done.stderr

@@ -4,13 +4,10 @@ The policies here are written by hand (header literal, random weights), so these
 need neither torch nor SB3; the helpers that write them are in ``tests/factories.py``.
 """
 
-import json
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-import safetensors.numpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -108,7 +105,7 @@ def test_one_state_gives_an_int_equal_to_its_batch_row():
     policy = Policy(header, arrays)
     states, masks = random_inputs(np.random.default_rng(5), 20, 12)
     batch = policy.act(states, masks)
-    singles = [policy.act(s, m) for s, m in zip(states, masks)]
+    singles = [policy.act(s, m) for s, m in zip(states, masks, strict=True)]
     assert all(type(a) is int for a in singles)
     assert singles == batch.tolist()
 
@@ -192,7 +189,9 @@ def test_float64_weights_are_accepted():
 
 
 def test_load_pretrained_names_the_valid_names_for_an_unknown_one():
-    with pytest.raises(ValueError, match=r"unknown pretrained policy 'conflict'.*conflict_extended.*conflict_free.*conflict_paper"):
+    with pytest.raises(
+        ValueError, match=r"unknown pretrained policy 'conflict'.*conflict_extended.*conflict_free.*conflict_paper"
+    ):
         load_pretrained("conflict")
 
 

@@ -19,17 +19,16 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from factories import header_paths, json_values, legacy_header, load_error_with_a_fifo_at, make_policy, npz_bytes, with_value
-from factories import write_legacy_policy as write_policy
 
 from cadqn_sb3.portable import PolicyFileError, load
+from factories import header_paths, json_values, legacy_header, load_error_with_a_fifo_at, make_policy, npz_bytes, with_value
+from factories import write_legacy_policy as write_policy
 
 pytestmark = pytest.mark.filterwarnings("ignore::cadqn_sb3.portable.LegacyFormatWarning")
 FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 HEADER, ARRAYS = make_policy("conflict", "extended", seed=0)
 HEADER = legacy_header(HEADER)
 NPZ = npz_bytes(ARRAYS)
-
 
 
 def load_written(header: dict, weights: bytes | dict, fix_hash: bool = True):
@@ -197,7 +196,7 @@ def test_a_truncated_header_is_refused(tmp_path_factory, cut):
     text = path.read_text()
     assume(cut < len(text))
     path.write_text(text[:cut])
-    with pytest.raises(PolicyFileError, match="not a JSON policy header|must be a JSON object"):
+    with pytest.raises(PolicyFileError, match=r"not a JSON policy header|must be a JSON object"):
         load(path)
 
 
@@ -211,11 +210,7 @@ def test_random_bytes_as_a_header_are_refused(tmp_path_factory, data):
         load(path)
 
 
-
-
 PATHS = [p for p in header_paths(HEADER) if p[0] not in ("provenance", "weights")]
-
-
 
 
 @FUZZ
@@ -303,7 +298,7 @@ def test_a_header_that_is_not_an_object_is_refused(tmp_path):
 
 @pytest.mark.parametrize("name", ["policy.txt", "policy"])
 def test_a_path_that_is_neither_json_nor_npz_is_refused(tmp_path, name):
-    with pytest.raises(PolicyFileError, match="expected an exported policy's .safetensors file"):
+    with pytest.raises(PolicyFileError, match=r"expected an exported policy's \.safetensors file"):
         load(tmp_path / name)
 
 
@@ -316,7 +311,7 @@ def test_a_header_naming_other_weights_than_the_npz_given_is_refused(tmp_path):
     path = write_policy(tmp_path, HEADER, NPZ)
     (tmp_path / "policy.npz").rename(tmp_path / "other.npz")
     (tmp_path / "policy.json").rename(tmp_path / "other.json")
-    with pytest.raises(PolicyFileError, match="names the weights 'policy.npz', not 'other.npz'"):
+    with pytest.raises(PolicyFileError, match=r"names the weights 'policy\.npz', not 'other\.npz'"):
         load(path.with_name("other.npz"))
 
 

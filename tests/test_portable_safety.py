@@ -12,15 +12,16 @@ import pytest
 import safetensors.numpy
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from factories import header_paths, json_values, load_error_with_a_fifo_at, make_policy, safetensors_bytes, with_value
 
 from cadqn_sb3.portable import PolicyFileError, load
 from cadqn_sb3.portable import format as policy_format
+from factories import header_paths, json_values, load_error_with_a_fifo_at, make_policy, safetensors_bytes, with_value
 
-FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+FUZZ = settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 HEADER, ARRAYS = make_policy("conflict", "extended", seed=0)
 FILE = safetensors_bytes(HEADER, ARRAYS)
-
 
 
 def load_bytes(tmp_path: Path, data: bytes):
@@ -86,7 +87,7 @@ def test_a_fifo_in_place_of_the_file_is_refused_at_once(tmp_path):
 
 
 def test_a_missing_file_is_a_policy_file_error(tmp_path):
-    with pytest.raises(PolicyFileError, match="cannot read the policy file absent.safetensors"):
+    with pytest.raises(PolicyFileError, match=r"cannot read the policy file absent\.safetensors"):
         load(tmp_path / "absent.safetensors")
 
 
@@ -108,11 +109,7 @@ def test_missing_or_unreadable_metadata_is_refused(tmp_path, metadata, match):
     expect_error(tmp_path, safetensors.numpy.save(ARRAYS, metadata=metadata), match)
 
 
-
-
 PATHS = [p for p in header_paths(HEADER) if p[0] != "provenance"]
-
-
 
 
 @FUZZ
@@ -192,7 +189,9 @@ def test_a_pickle_in_place_of_the_file_is_refused_and_never_unpickled(tmp_path):
     import pickle
 
     marker = tmp_path / "pwned"
-    expect_error(tmp_path, pickle.dumps(type("X", (), {"__reduce__": lambda self: (Path.touch, (marker,))})()), "not a safetensors file")
+    expect_error(
+        tmp_path, pickle.dumps(type("X", (), {"__reduce__": lambda self: (Path.touch, (marker,))})()), "not a safetensors file"
+    )
     assert not marker.exists()
 
 

@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 import cadqn_sb3
-from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 from cadqn_sb3.export import pretrained
+from cadqn_sb3.portable.shipped import PRETRAINED_DIR, SHIPPED
 from factories import build_wheel
 
 ROOT = Path(__file__).resolve().parents[1]

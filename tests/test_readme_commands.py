@@ -81,24 +81,38 @@ def test_every_readme_command_has_a_smoke_run():
     assert {rule(c) for c in commands()} == set(SHRINK)
 
 
-@pytest.mark.parametrize("command", [c for c in commands() if rule(c) in (
-    "cadqn mission", "cadqn study", "cadqn study --help") or c.startswith("cadqn evaluate cadqn_sb3/")])
+@pytest.mark.parametrize(
+    "command",
+    [
+        c
+        for c in commands()
+        if rule(c) in ("cadqn mission", "cadqn study", "cadqn study --help") or c.startswith("cadqn evaluate cadqn_sb3/")
+    ],
+)
 def test_the_readme_command_runs(command, clone):
     run(argv(command), clone)
 
 
 def test_make_demo_runs_its_recipe(clone):
     # the recipe make would run, with this venv as the Makefile's (no reinstall: -o STAMP)
-    recipe = subprocess.run(["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), "demo", f"VENV={sys.prefix}"],
-                            capture_output=True, text=True, check=True).stdout
+    recipe = subprocess.run(
+        ["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), "demo", f"VENV={sys.prefix}"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert "cadqn mission" in recipe
     run(["bash", "-ec", recipe], clone)
     assert (clone / "out" / "demo" / "mission.png").exists()
 
 
 def test_make_test_runs_this_suite():
-    recipe = subprocess.run(["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), "test", f"VENV={sys.prefix}"],
-                            capture_output=True, text=True, check=True).stdout
+    recipe = subprocess.run(
+        ["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), "test", f"VENV={sys.prefix}"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert "-m pytest" in recipe
 
 

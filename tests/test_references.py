@@ -42,8 +42,11 @@ def history_in(text: str) -> list[str]:
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
 def test_every_link_anchor_in_the_docs_names_a_heading(doc):
     links = re.findall(r"\]\(([^)#\s]*)#([^)\s]+)\)", doc.read_text())
-    missing = [f"{page}#{anchor}" for page, anchor in links if not re.match(r"[a-z]+:", page)
-               and anchor not in anchors(doc.parent / page if page else doc)]
+    missing = [
+        f"{page}#{anchor}"
+        for page, anchor in links
+        if not re.match(r"[a-z]+:", page) and anchor not in anchors(doc.parent / page if page else doc)
+    ]
     assert not missing
 
 
@@ -59,8 +62,11 @@ def test_the_docstrings_tell_no_development_history():
     found = []
     for path in SOURCES:
         source = path.read_text()
-        texts = [ast.get_docstring(node, clean=False) or "" for node in ast.walk(ast.parse(source))
-                 if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))]
+        texts = [
+            ast.get_docstring(node, clean=False) or ""
+            for node in ast.walk(ast.parse(source))
+            if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+        ]
         texts += re.findall(r"^\s*#:(.*)$", source, re.M)  # Sphinx doc comments
         found += [f"{path.relative_to(ROOT)}: {word}" for text in texts for word in history_in(text)]
     assert not found

@@ -14,10 +14,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import filelock
 import numpy as np
 import pytest
-import safetensors
-import filelock
 import safetensors
 import scipy
 

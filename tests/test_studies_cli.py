@@ -8,6 +8,7 @@ import subprocess
 import time
 
 import pytest
+
 from doubles import cadqn_study, stored_rows, study_command
 from factories import tiny_study_argv
 
@@ -99,7 +100,12 @@ def test_a_killed_study_resumes_to_the_same_csv(tmp_path):
     whole = cadqn_study(*args, "--out", str(tmp_path / "whole"))
     assert whole.returncode == 0, whole.stderr
     table, cut = tmp_path / "cut" / "time_vs_robots.csv", tmp_path / "cut"
-    proc = subprocess.Popen(study_command(*args, "--out", str(tmp_path / "cut")), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        study_command(*args, "--out", str(tmp_path / "cut")),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:

@@ -95,8 +95,14 @@ def test_the_real_command_runs_on_ray_and_refuses_a_bad_address(tmp_path):
 
 def test_a_cluster_address_where_nothing_listens_fails_fast_in_one_line(tmp_path):
     start = time.monotonic()
-    bad = subprocess.run(study_command("mrt_share", "--runs", "1", "--executor", "ray", "--address", "127.0.0.1:1",
-                                       "--out", str(tmp_path / "t")), capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        study_command(
+            "mrt_share", "--runs", "1", "--executor", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path / "t")
+        ),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert time.monotonic() - start < 30
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
     assert "--address: no Ray cluster answers at '127.0.0.1:1'" in bad.stderr
@@ -133,8 +139,20 @@ def session_processes(sid: int) -> list[str]:
 def test_ray_workers_end_with_a_driver_killed_by_sigkill(tmp_path):
     """The pool's actors, the raylet and the GCS of a local Ray end within seconds; Ray's
     two per-node agents first try to report the raylet's death and end within 150 s."""
-    args = ["mrt_share", "--runs", "8", "--time-limit", "200", "--executor", "ray", "--workers", "2", "--no-progress",
-            "--out", str(tmp_path)]
+    args = [
+        "mrt_share",
+        "--runs",
+        "8",
+        "--time-limit",
+        "200",
+        "--executor",
+        "ray",
+        "--workers",
+        "2",
+        "--no-progress",
+        "--out",
+        str(tmp_path),
+    ]
     proc = subprocess.Popen(study_command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not any("PoolActor" in c for c in session_processes(proc.pid)):

@@ -1,14 +1,13 @@
 """The study runner in-process: seeds, the table, resume after an interruption, the same
 CSV with any number of workers, and refusing to mix other settings."""
 
-
 from dataclasses import replace
 
 import pytest
-from doubles import stored_rows
 
 from cadqn_sb3.studies.runner import plan, run_study
 from cadqn_sb3.studies.study import run_seed
+from doubles import stored_rows
 from factories import LOADER, RUNS, TINY, run_tiny
 
 

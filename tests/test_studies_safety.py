@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from cadqn_sb3.studies.runner import LOCK_NAME, lock_folder
 from doubles import stored_rows, study_command
 from factories import RUNS, run_tiny, tiny_study_argv
@@ -58,12 +59,16 @@ def test_the_real_command_refuses_a_concurrent_study_in_one_line(tmp_path):
     assert "another cadqn study is writing into" in out.stderr
 
 
-@pytest.mark.parametrize("change", [
-    lambda t: t.replace('"success":true', '"success":"yes"').replace('"success":false', '"success":"yes"'),
-    lambda t: json.dumps({**json.loads(t), "simulated_time_s": 1.0}, separators=(",", ":")),
-    lambda t: json.dumps({**json.loads(t), "collisions": "none"}, separators=(",", ":")),
-    lambda t: t[:-10],
-], ids=["success-to-yes", "time-edited", "text-in-a-number-column", "cut-short"])
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda t: t.replace('"success":true', '"success":"yes"').replace('"success":false', '"success":"yes"'),
+        lambda t: json.dumps({**json.loads(t), "simulated_time_s": 1.0}, separators=(",", ":")),
+        lambda t: json.dumps({**json.loads(t), "collisions": "none"}, separators=(",", ":")),
+        lambda t: t[:-10],
+    ],
+    ids=["success-to-yes", "time-edited", "text-in-a-number-column", "cut-short"],
+)
 def test_an_edited_stored_row_is_reported_by_name_and_run_again(tmp_path, reference, change):
     run_tiny(tmp_path)
     edit_stored(tmp_path, change)

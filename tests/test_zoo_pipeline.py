@@ -194,14 +194,40 @@ def test_packaging_writes_every_shipped_file(curriculum):
     )
     assert tuned.returncode == 0, tuned.stderr[-3000:]
     out = subprocess.run(
-        [sys.executable, "-m", "cadqn_sb3.export.pretrained", "--logs", "logs", "--out", "pretrained",
-         "--only", "conflict_paper", "--episodes", "20", "--figures", "figures"],
-        cwd=curriculum, capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.export.pretrained",
+            "--logs",
+            "logs",
+            "--out",
+            "pretrained",
+            "--only",
+            "conflict_paper",
+            "--episodes",
+            "20",
+            "--figures",
+            "figures",
+        ],
+        cwd=curriculum,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert out.returncode == 0, out.stderr[-3000:]
     folder = curriculum / "pretrained" / "conflict_paper"
-    expected = {"model.zip", "config.yml", "args.yml", "training_curve.png", "evaluation.json", "evaluation.txt",
-                "policy.safetensors", "policy.onnx", "provenance.json", "README.md"}
+    expected = {
+        "model.zip",
+        "config.yml",
+        "args.yml",
+        "training_curve.png",
+        "evaluation.json",
+        "evaluation.txt",
+        "policy.safetensors",
+        "policy.onnx",
+        "provenance.json",
+        "README.md",
+    }
     assert expected <= {p.name for p in folder.iterdir()}
     figure = curriculum / "figures" / "training_curve_conflict_paper.png"
     assert figure.read_bytes() == (folder / "training_curve.png").read_bytes()

@@ -133,8 +133,7 @@ def test_record_video_without_the_plugin_imported_fails_as_rl_zoo_has_no_gym_pac
 @pytest.mark.slow
 def test_record_video_through_the_documented_import_route_writes_a_video(free_run):
     assert f'python -c "{RECORD_VIDEO[2]}"' in (ROOT / "docs" / "training.md").read_text()  # the route the docs give
-    ok([*RECORD_VIDEO, "--algo", "dqn", "--env", FREE, "-f", "logs", "--exp-id", "1", "-n", "40", "-o", "videos"],
-       free_run)
+    ok([*RECORD_VIDEO, "--algo", "dqn", "--env", FREE, "-f", "logs", "--exp-id", "1", "-n", "40", "-o", "videos"], free_run)
     (video,) = (free_run / "videos").glob("*.mp4")
     assert video.stat().st_size > 1000
 
@@ -174,8 +173,27 @@ def test_plot_train_draws_reward_and_success_curves(free_run, y_axis):
 
 
 def test_plot_train_through_the_plugins_wrapper_writes_the_figure(free_run):
-    out = ok([sys.executable, "-m", "cadqn_sb3.training.zoo", "plot_train", "-o", "curves/success.png",
-              "-a", "dqn", "-e", FREE, "-f", "logs", "-w", "5", "-y", "success"], free_run)
+    out = ok(
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.training.zoo",
+            "plot_train",
+            "-o",
+            "curves/success.png",
+            "-a",
+            "dqn",
+            "-e",
+            FREE,
+            "-f",
+            "logs",
+            "-w",
+            "5",
+            "-y",
+            "success",
+        ],
+        free_run,
+    )
     figure = free_run / "curves" / "success.png"
     assert out.stdout.strip().endswith("wrote curves/success.png") and figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -184,16 +202,51 @@ def test_plot_train_through_the_plugins_wrapper_writes_the_figure(free_run):
 def test_record_video_through_the_plugins_wrapper_films_the_shipped_policy(tmp_path):
     import cadqn_sb3
 
-    ok([sys.executable, "-m", "cadqn_sb3.training.zoo", "record_video", "--algo", "dqn", "--env", FREE,
-        "-f", str(cadqn_sb3.pretrained_zoo_folder()), "--exp-id", "1", "-n", "40", "-o", "videos", "--trust-checkpoint"],
-       tmp_path, timeout=300)
+    ok(
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.training.zoo",
+            "record_video",
+            "--algo",
+            "dqn",
+            "--env",
+            FREE,
+            "-f",
+            str(cadqn_sb3.pretrained_zoo_folder()),
+            "--exp-id",
+            "1",
+            "-n",
+            "40",
+            "-o",
+            "videos",
+            "--trust-checkpoint",
+        ],
+        tmp_path,
+        timeout=300,
+    )
     (video,) = (tmp_path / "videos").glob("*.mp4")
     assert video.stat().st_size > 1000
 
 
 def test_record_video_through_the_plugins_wrapper_needs_trust(tmp_path):
-    out = run([sys.executable, "-m", "cadqn_sb3.training.zoo", "record_video", "--algo", "dqn", "--env", FREE,
-               "-f", "logs", "--exp-id", "1"], tmp_path)
+    out = run(
+        [
+            sys.executable,
+            "-m",
+            "cadqn_sb3.training.zoo",
+            "record_video",
+            "--algo",
+            "dqn",
+            "--env",
+            FREE,
+            "-f",
+            "logs",
+            "--exp-id",
+            "1",
+        ],
+        tmp_path,
+    )
     assert out.returncode == 2 and "--trust-checkpoint" in out.stderr and "Traceback" not in out.stderr
 
 
