@@ -74,19 +74,19 @@ from cadqn_sb3.core import (
     move_mask,
 )
 from cadqn_sb3.runtime.allocation import allocate
+from cadqn_sb3.runtime.config import CLEARANCE_MARGIN, LEAD_ROOM
 from cadqn_sb3.runtime.context_grid import (
     Lattice,
     assign_by_distance,
     build_lattice,
     deformed_positions,
 )
+from cadqn_sb3.runtime.hale import HALE_GAIN
 from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.scenario import Scenario, identify
-from cadqn_sb3.runtime.config import CLEARANCE_MARGIN, LEAD_ROOM
-from cadqn_sb3.runtime.hale import HALE_GAIN
-from cadqn_sb3.runtime.search import SPREAD_NODES, Intentions, Sweep, SwarmLead, formation_node, unit
+from cadqn_sb3.runtime.search import SPREAD_NODES, Intentions, SwarmLead, Sweep, formation_node, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
 #: The HALE passes a point of the swarm's route when it comes this close, m (or a third
@@ -179,7 +179,7 @@ class CadqnPlanner:
         doc): own and goal cells, SI verdict, board, state, mask, each action's
         destination; None for a robot left without a node. Also kept in ``last_plans``."""
         cfg, mem = self.cfg, self.beliefs
-        tick = int(round(obs.time / cfg.decision_period))
+        tick = round(float(obs.time / cfg.decision_period))
         # each robot's priority this tick (0 first): ids in order, rotating by one each
         # tick, so no robot is held back for long (every robot counts the ticks alike)
         self._ranks = [(r - tick) % cfg.n_robots for r in range(cfg.n_robots)]
@@ -191,8 +191,11 @@ class CadqnPlanner:
         live = mem.known & (mem.need > 0)
         alive = obs.alive.nonzero()[0].tolist()
         views, of_robot = self._views(obs, live, inside, alive)
-        self.last_lattice = views[of_robot[alive[0]]][0].lattice if alive else build_lattice(
-            obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
+        self.last_lattice = (
+            views[of_robot[alive[0]]][0].lattice
+            if alive
+            else build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
+        )
 
         def plan_each() -> dict[int, dict | None]:
             return {k: self._plan(obs, k, views[of_robot[k]][0], failed[k], views[of_robot[k]][1]) for k in alive}
@@ -208,7 +211,9 @@ class CadqnPlanner:
         self.conflict_decisions += sum(p is not None and p["conflict"] for p in plans.values())
         return plans
 
-    def _views(self, obs: Observation, live: np.ndarray, inside: np.ndarray, alive: list[int]) -> tuple[dict, dict[int, tuple]]:
+    def _views(
+        self, obs: Observation, live: np.ndarray, inside: np.ndarray, alive: list[int]
+    ) -> tuple[dict, dict[int, tuple]]:
         """Each robot's lead (from its heading: toward the live target it makes for, zero
         once that target is inside the box, else along the route), and for
         each distinct lead the lattice, the sight and the box targets the robots with
@@ -263,7 +268,7 @@ class CadqnPlanner:
             wait &= relative
         return Commands(offsets, relative, arrive, wait)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> dict | None:
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> dict | None:  # noqa: C901 - the whole plan of one robot
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
         destination of each action; None if no node is left for it. ``failed``: the
         neighbours it presumes failed; ``box``: the live targets each robot remembers in
@@ -277,7 +282,9 @@ class CadqnPlanner:
         mine, targets = box.span[k], box.ids[k]
         if targets:
             target_xy, need = box.xy[mine], box.need[mine].tolist()
-            target_node, positions, points = _target_nodes(lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine])
+            target_node, positions, points = _target_nodes(
+                lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine]
+            )
         else:  # the lattice as it is
             need, target_node, positions, points = [], [], sight.node_rows, lattice.position_list
         on_target = {g for g in target_node if g >= 0}
@@ -286,7 +293,7 @@ class CadqnPlanner:
         own = cells[k]
         nb_ids = ids[1:]
         nb_cells = list(cells.values())[1:]  # (cells, like nodes, lists this robot first)
-        node_of_target = dict(zip(targets, target_node))
+        node_of_target = dict(zip(targets, target_node, strict=False))
 
         # allocation over itself, the neighbours it does not presume failed, the targets in the box
         choice: dict[int, int] = {}
@@ -295,7 +302,7 @@ class CadqnPlanner:
             forbidden = box.excluded[mine][:, mates].T
             forbidden[0] = box.barred[mine]
             assigned = allocate(box.robot_dist[mates, mine], box.need[mine], forbidden)
-            choice = {r: targets[a] for r, a in zip(mates, assigned.tolist()) if a >= 0}
+            choice = {r: targets[a] for r, a in zip(mates, assigned.tolist(), strict=False) if a >= 0}
             mem.note_allocation(k, choice, obs.time)
 
         def target_cell(j: int) -> tuple[int, int]:
@@ -338,9 +345,13 @@ class CadqnPlanner:
             mate_goals = [goal_of(r) for r in board]
             state = _board_state((own, *[cells[r] for r in board]), (goal, *mate_goals), (ox, oy), (k, *board)).copy()
             # the mates left to the policy ("mutual": only those it pictures on this board)
-            mutual = board if right_of_way != "mutual" else [r for r in board if (v := verdict_of(r)).conflict and v.origin == verdict.origin]
+            mutual = (
+                board
+                if right_of_way != "mutual"
+                else [r for r in board if (v := verdict_of(r)).conflict and v.origin == verdict.origin]
+            )
             corner = own[0] - ox, own[1] - oy
-            if goal == own and all(g == cells[r] for r, g in zip(board, mate_goals)):
+            if goal == own and all(g == cells[r] for r, g in zip(board, mate_goals, strict=False)):
                 mask, available, moves = _HOLD  # the game's end: every robot on its goal
             else:
                 mask = _BOARD_MASKS[corner].copy()
@@ -366,13 +377,28 @@ class CadqnPlanner:
         yield_to = nb_ids if right_of_way == "all" or not mutual else [r for r in nb_ids if r not in mutual]
         allowed = np.array(self._right_of_way(k, yield_to, nodes, sight, points, ends, available))
         return {
-            "conflict": verdict.conflict, "state": state, "mask": mask, "allowed": allowed, "destinations": destinations,
-            "own": own, "goal": goal, "origin": verdict.origin, "board": {r: (cells[r], g) for r, g in zip(board, mate_goals)},
-            "neighbours": nb_cells, "targets": [(cell[g], n) for g, n in zip(target_node, need) if g >= 0],
+            "conflict": verdict.conflict,
+            "state": state,
+            "mask": mask,
+            "allowed": allowed,
+            "destinations": destinations,
+            "own": own,
+            "goal": goal,
+            "origin": verdict.origin,
+            "board": {r: (cells[r], g) for r, g in zip(board, mate_goals, strict=False)},
+            "neighbours": nb_cells,
+            "targets": [(cell[g], n) for g, n in zip(target_node, need, strict=False) if g >= 0],
         }
 
     def _right_of_way(
-        self, k: int, nb_ids: list[int], nodes: dict[int, int], sight: "_Sight", points: list[list[float]], ends: dict[int, list[float]], available: list[bool]
+        self,
+        k: int,
+        nb_ids: list[int],
+        nodes: dict[int, int],
+        sight: "_Sight",
+        points: list[list[float]],
+        ends: dict[int, list[float]],
+        available: list[bool],
     ) -> list[bool]:
         """Per action (5): whether the move is ``available`` (the mask) and the right-of-way
         rule allows it (see the module doc). Only the moves in ``ends`` (the mask's, less
@@ -380,7 +406,12 @@ class CadqnPlanner:
         ``points``: the node positions of this robot's (deformed) grid."""
         allowed = list(available)
         if nb_ids:
-            rank, step_list, robots, nodes_at = self._ranks, sight.lattice.shape.step_list, sight.robots, sight.lattice.position_list
+            rank, step_list, robots, nodes_at = (
+                self._ranks,
+                sight.lattice.shape.step_list,
+                sight.robots,
+                sight.lattice.position_list,
+            )
             mine = rank[k]
             # higher priority: keep clear of every node it can step to
             reach = {g for r in nb_ids if rank[r] < mine for g in step_list[nodes[r]][:_STAY] if g >= 0}
@@ -429,9 +460,14 @@ class _Sight:
         who, seen = obs.near.nonzero()
         seen = seen.tolist()
         return cls(
-            lattice, obs.robots.tolist(), dist, [seen[s] for s in _row_spans(who, len(obs.robots))],
+            lattice,
+            obs.robots.tolist(),
+            dist,
+            [seen[s] for s in _row_spans(who, len(obs.robots))],
             (pairwise_hypot(obs.robots, obs.robots).T <= r_local).tolist(),  # [r][q]: |p_q - p_r|
-            nearest, len(set(nearest)) == len(nearest), list(lattice.positions),
+            nearest,
+            len(set(nearest)) == len(nearest),
+            list(lattice.positions),
         )
 
     def robot_nodes(self, team: list[int]) -> dict[int, int]:
@@ -443,9 +479,9 @@ class _Sight:
             return {r: self.nearest[r] for r in team}
         nearest = [self.nearest[r] for r in team]
         if len(set(nearest)) == len(team):
-            return dict(zip(team, nearest))
+            return dict(zip(team, nearest, strict=False))
         node = assign_by_distance(self.robot_dist[team], np.array(team)).tolist()
-        return {r: g for r, g in zip(team, node) if g >= 0}
+        return {r: g for r, g in zip(team, node, strict=False) if g >= 0}
 
 
 @dataclass(frozen=True)
@@ -456,7 +492,8 @@ class _Box:
     (``targets``; robot ``k``'s as a list, ``ids[k]``), remembered positions (``xy``),
     distances to the lattice's nodes (``node_dist``, as
     :func:`~cadqn_sb3.runtime.context_grid.assign_nodes` takes them) and remembered need
-    (``need``); every robot's distance to each (``robot_dist``, ``(N, K)``), the (target, robot) pairs the holder leaves out of its allocation
+    (``need``); every robot's distance to each (``robot_dist``, ``(N, K)``), the (target,
+    robot) pairs the holder leaves out of its allocation
     (``excluded``, ``(K, N)``: :meth:`~cadqn_sb3.runtime.memory.Beliefs.excluded`) and
     whether it may not take the target itself (``barred``: visited, out of its resource
     or given up)."""
@@ -472,18 +509,30 @@ class _Box:
     barred: np.ndarray
 
     @classmethod
-    def of(cls, obs: Observation, mem: Beliefs, sight: "_Sight", in_box: np.ndarray, capacity: np.ndarray, kinds: np.ndarray) -> "_Box":
+    def of(
+        cls, obs: Observation, mem: Beliefs, sight: "_Sight", in_box: np.ndarray, capacity: np.ndarray, kinds: np.ndarray
+    ) -> "_Box":
         """From ``in_box`` ``(N, M)``: whether each robot remembers each target live and
         inside the box. (Each robot's allocation changes only its own memory, after it
         has read it, so reading every robot's at once reads what each would.)"""
         holder, targets = in_box.nonzero()
         span, ids = _row_spans(holder, len(obs.robots)), targets.tolist()
         xy = mem.position[holder, targets]
-        barred = mem.visited[holder, targets] | (capacity[holder, kinds[targets]] <= 0) | (mem.gave_up_until[holder, targets] > obs.time)
+        barred = (
+            mem.visited[holder, targets]
+            | (capacity[holder, kinds[targets]] <= 0)
+            | (mem.gave_up_until[holder, targets] > obs.time)
+        )
         return cls(
-            span, targets, [ids[s] for s in span], xy, pairwise_distances(xy, sight.lattice.positions),
-            mem.need[holder, targets], pairwise_hypot(obs.robots, xy),
-            mem.excluded((holder, targets), obs.time), barred,
+            span,
+            targets,
+            [ids[s] for s in span],
+            xy,
+            pairwise_distances(xy, sight.lattice.positions),
+            mem.need[holder, targets],
+            pairwise_hypot(obs.robots, xy),
+            mem.excluded((holder, targets), obs.time),
+            barred,
         )
 
 
@@ -492,7 +541,9 @@ def _row_spans(rows: np.ndarray, n: int) -> list[slice]:
     return [slice(a, b) for a, b in pairwise(rows.searchsorted(np.arange(n + 1)).tolist())]
 
 
-def _target_nodes(lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, node_dist: np.ndarray, ids: np.ndarray) -> tuple[list[int], np.ndarray, list[list[float]]]:
+def _target_nodes(
+    lattice: Lattice, held: Iterable[int], target_xy: np.ndarray, node_dist: np.ndarray, ids: np.ndarray
+) -> tuple[list[int], np.ndarray, list[list[float]]]:
     """The node each target pulls onto itself (-1: none left; ``held``: the robots'
     nodes; ``node_dist``: the targets' distances to the nodes) and the node positions
     after that deformation (:func:`~cadqn_sb3.runtime.context_grid.assign_nodes`,
@@ -511,7 +562,9 @@ def _board_state(cells: tuple, goals: tuple, origin: tuple[int, int], ids: tuple
     remembered: boards recur from decision to decision (shared: a plan takes a copy)."""
     distinct = distinct_goals(cells, goals, origin, ids)
     ox, oy = origin
-    return _state_on_board(tuple([(x - ox, y - oy) for x, y in cells]), tuple([goal_signs(t, p) for p, t in zip(cells, distinct)]))
+    return _state_on_board(
+        tuple([(x - ox, y - oy) for x, y in cells]), tuple([goal_signs(t, p) for p, t in zip(cells, distinct, strict=False)])
+    )
 
 
 @lru_cache(maxsize=4096)
@@ -565,18 +618,25 @@ def plan_arrays(plans: dict[int, dict | None]) -> tuple[list[int], np.ndarray, n
     return ks, conflict, states, masks
 
 
-def act_on_states(policies: PolicyPair, robots: list[int], conflict: np.ndarray, states: np.ndarray, masks: np.ndarray) -> dict[int, int]:
+def act_on_states(
+    policies: PolicyPair, robots: list[int], conflict: np.ndarray, states: np.ndarray, masks: np.ndarray
+) -> dict[int, int]:
     """The CA-DQN policies' moves for ``robots``: the conflict policy on the rows flagged
     ``conflict`` (12 numbers), the conflict-free policy on the others (the first 2), each
     in one batched call; ``ValueError`` if a policy picks a masked move."""
     actions: dict[int, int] = {}
-    for flag, policy, size in ((True, policies.conflict, CONFLICT_STATE_SIZE), (False, policies.conflict_free, FREE_STATE_SIZE)):
+    for flag, policy, size in (
+        (True, policies.conflict, CONFLICT_STATE_SIZE),
+        (False, policies.conflict_free, FREE_STATE_SIZE),
+    ):
         rows = (conflict == flag).nonzero()[0]
         if not rows.size:
             continue
         chosen = np.asarray(policy.act(states[rows, :size], masks[rows]), dtype=np.int64)
         allowed = masks[rows, chosen]
         if not allowed.all():
-            raise ValueError(f"the {'conflict' if flag else 'conflict-free'} policy chose a masked action {chosen[allowed.argmin()]}")
-        actions.update(zip([robots[row] for row in rows.tolist()], chosen.tolist()))
+            raise ValueError(
+                f"the {'conflict' if flag else 'conflict-free'} policy chose a masked action {chosen[allowed.argmin()]}"
+            )
+        actions.update(zip([robots[row] for row in rows.tolist()], chosen.tolist(), strict=False))
     return actions

@@ -123,14 +123,29 @@ class MissionConfig:
     comm_range: float | None = None
     comm_loss: float = 0.0
 
-    def __post_init__(self) -> None:
+    def __post_init__(self) -> None:  # noqa: C901 - a flat list of checks, one per field
         for name in ("n_robots", "n_targets", "mrt_need", "grid_size", "n_resource_types"):
             _check_int(self, name, 2 if name in ("mrt_need", "grid_size") else 1)
         for name in ("n_clusters", "capacity"):
             if getattr(self, name) is not None:
                 _check_int(self, name, 1)
-        positive = ("cluster_radius", "r_global", "r_local", "swarm_radius", "time_limit", "dt", "decision_period",
-                    "v_max", "omega_max", "heading_gain", "kp", "capture_radius", "safety_distance", "start_size", "search_speed")
+        positive = (
+            "cluster_radius",
+            "r_global",
+            "r_local",
+            "swarm_radius",
+            "time_limit",
+            "dt",
+            "decision_period",
+            "v_max",
+            "omega_max",
+            "heading_gain",
+            "kp",
+            "capture_radius",
+            "safety_distance",
+            "start_size",
+            "search_speed",
+        )
         for name in positive:
             _check_real(self, name, low=0.0, open_low=True)
         for name in ("ki", "noise"):
@@ -159,9 +174,14 @@ class MissionConfig:
         if self.search not in SEARCH_RULES:
             raise ValueError(f"search must be one of {SEARCH_RULES}, got {self.search!r}")
         if self.layout == "clustered" and 2 * self.cluster_radius >= min(self.area):
-            raise ValueError(f"cluster_radius must be below half the area's shorter side ({min(self.area) / 2:g} m), got {self.cluster_radius:g}")
+            raise ValueError(
+                f"cluster_radius must be below half the area's shorter side ({min(self.area) / 2:g} m), "
+                f"got {self.cluster_radius:g}"
+            )
         if self.n_mrt > 0 and self.mrt_need > self.n_robots:
-            raise ValueError(f"mrt_need must be <= n_robots ({self.n_robots}): an MRT needs visits by distinct robots, got {self.mrt_need}")
+            raise ValueError(
+                f"mrt_need must be <= n_robots ({self.n_robots}): an MRT needs visits by distinct robots, got {self.mrt_need}"
+            )
         if self.decision_period < self.dt - 1e-12:
             raise ValueError(f"decision_period must be >= dt ({self.dt:g} s), got {self.decision_period:g}")
         if self.safety and self.guard > self.r_local:
@@ -186,7 +206,9 @@ class MissionConfig:
         if self.grid_spacing is not None:
             return self.grid_spacing
         span = max(2 * (self.swarm_radius - LEAD_ROOM), 0.0)
-        return min(max(span / (self.grid_size - 1), self.safety_distance + CLEARANCE_MARGIN), (self.r_local - SENSING_MARGIN) / 2)
+        return min(
+            max(span / (self.grid_size - 1), self.safety_distance + CLEARANCE_MARGIN), (self.r_local - SENSING_MARGIN) / 2
+        )
 
     @property
     def grid_half_extent(self) -> float:
@@ -219,7 +241,7 @@ class MissionConfig:
     @property
     def n_mrt(self) -> int:
         """Number of MRTs."""
-        return int(math.floor(self.mrt_share * self.n_targets + 0.5))
+        return math.floor(self.mrt_share * self.n_targets + 0.5)
 
 
 def _finite(v) -> bool:
@@ -232,7 +254,9 @@ def _check_int(cfg: MissionConfig, name: str, low: int) -> None:
         raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
 
 
-def _check_real(cfg: MissionConfig, name: str, low: float, high: float = math.inf, open_low: bool = False, open_high: bool = False) -> None:
+def _check_real(
+    cfg: MissionConfig, name: str, low: float, high: float = math.inf, open_low: bool = False, open_high: bool = False
+) -> None:
     v = getattr(cfg, name)
     bad = not _finite(v) or v < low or (open_low and v == low) or v > high or (open_high and v == high)
     if bad:

@@ -46,7 +46,7 @@ class GridShape:
     @cached_property
     def missing(self) -> frozenset[tuple[int, int]]:
         """Grid coordinates ``(x, y)`` of the nodes not generated."""
-        return frozenset((int(x), int(y)) for y, x in zip(*np.nonzero(self.index < 0)))
+        return frozenset((int(x), int(y)) for y, x in zip(*np.nonzero(self.index < 0), strict=False))
 
     @cached_property
     def cell_list(self) -> list[tuple[int, int]]:
@@ -144,7 +144,13 @@ def lattice_offsets(size: int, spacing: float) -> np.ndarray:
 
 
 def build_lattice(
-    hale: np.ndarray, size: int, spacing: float, swarm_radius: float, area: tuple[float, float], lead: np.ndarray | None = None, room: float = 0.0
+    hale: np.ndarray,
+    size: int,
+    spacing: float,
+    swarm_radius: float,
+    area: tuple[float, float],
+    lead: np.ndarray | None = None,
+    room: float = 0.0,
 ) -> Lattice:
     """The lattice centred on ``hale``, keeping only nodes inside both boundaries (the
     swarm box around the HALE, and the area). With ``lead`` (m; its length at most

@@ -36,6 +36,7 @@ the grid carries it alike.
 
 import math
 from collections.abc import Callable
+from itertools import pairwise
 
 import numpy as np
 
@@ -59,7 +60,7 @@ def sweep_path(area: tuple[float, float], spacing: float, margin: float, step: f
         corners += [(xs[0], y), (xs[1], y)]
     corners = np.array(corners + corners[::-1][1:])
     pieces = []
-    for a, b in zip(corners[:-1], corners[1:]):
+    for a, b in pairwise(corners):
         k = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
         pieces.append(a + (b - a) * (np.arange(k) / k)[:, None])
     return np.concatenate(pieces)
@@ -81,7 +82,7 @@ class Sweep:
     def __init__(self, path: np.ndarray, radius: float, lookahead: float, patience: float = math.inf):
         self.path = path
         self.radius = radius
-        self.lookahead = int(round(lookahead))
+        self.lookahead = round(float(lookahead))
         self._window = np.arange(self.lookahead)
         self.patience = patience
         self.progress = 0
@@ -110,7 +111,11 @@ AROUND = ((-1, 0), (0, -1), (1, 0), (0, 1), (-1, -1), (1, -1), (1, 1), (-1, 1))
 
 
 def formation_node(
-    own: tuple[int, int], neighbours: list[tuple[int, int]], exists: Callable[[tuple[int, int]], bool], centre: float, spread: float = 0.0
+    own: tuple[int, int],
+    neighbours: list[tuple[int, int]],
+    exists: Callable[[tuple[int, int]], bool],
+    centre: float,
+    spread: float = 0.0,
 ) -> tuple[int, int]:
     """A searching robot's target node: of ``own`` and the nodes around it (8-way) that
     exist and no sensed neighbour holds, the one furthest from its nearest neighbour up
