@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cadqn_sb3.portable.format import read_policy_file
+
 
 def zip_weights(path: Path) -> dict[str, np.ndarray]:
     """The network weights in the SB3 checkpoint ``path`` (its ``policy.pth``), as arrays."""
@@ -28,7 +30,7 @@ def zip_weights(path: Path) -> dict[str, np.ndarray]:
 
 
 def npz_arrays(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path) as data:
+    with np.load(path, allow_pickle=False) as data:
         return {k: data[k] for k in data.files}
 
 
@@ -77,7 +79,12 @@ def checks(a: Path, b: Path) -> list[tuple[str, bool]]:
                 )
             )
             out.append(
-                (f"{policy}/policy.npz arrays", same_arrays(npz_arrays(here / "policy.npz"), npz_arrays(there / "policy.npz")))
+                (
+                    f"{policy}/policy.safetensors arrays",
+                    same_arrays(
+                        read_policy_file(here / "policy.safetensors")[1], read_policy_file(there / "policy.safetensors")[1]
+                    ),
+                )
             )
     return out
 

@@ -7,7 +7,7 @@ checkpoint (``model.zip``: the last rl-zoo stage's best model, or the fine-tune'
 result), the zoo config and arguments it was trained with, the training curve over all
 curriculum stages (``training_curve.png``), the ``cadqn evaluate`` report on 10,000
 instances per robot count (``evaluation.json`` and ``.txt``), the exported portable
-policy (``policy.json`` + ``policy.npz`` + ``policy.onnx``) and ``provenance.json``
+policy (``policy.safetensors`` + ``policy.onnx``) and ``provenance.json``
 (stages, seed, versions), and then from those files alone
 
 * the model card ``README.md`` (:mod:`cadqn_sb3.export.model_card`), and
