@@ -44,6 +44,7 @@ COMMAND_CASES = [
     (["mission", "--time-limit", "1e9"], "--time-limit must be at most 20000 control steps"),
     (["mission", "--clusters", "100000", "--layout", "clustered"], "--clusters must be at most 1000"),
     (["mission", "--robots", "60"], "--robots: 60 robots 6 m apart do not fit in a 90 x 90 m area (at most 48)"),
+    (["mission", "--robots", "30"], "--robots: 30 CA-DQN robots need a node each, and a 5 x 5 context grid has 25"),
     (["mission", "--area", "10", "10"], "--robots: 6 robots 6 m apart do not fit in a 10 x 10 m area"),
     (["mission", "--frames", "100000", "--gif", "{tmp}/m.gif"], "--frames: expected an integer in 1..2000"),
     (["evaluate", CONFLICT_POLICY, "--episodes", "1000000000"], "--episodes: expected an integer in 1..1000000"),

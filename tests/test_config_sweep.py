@@ -73,3 +73,17 @@ def test_the_command_runs_a_few_configurations_and_writes_its_table(tmp_path):
         summary = list(csv.DictReader(f))
     assert [r["variant"] for r in summary] == list(VARIANTS)
     assert all(r["configs"] == "2" for r in summary) and (tmp_path / "config_sweep.png").is_file()
+
+
+@pytest.mark.slow
+def test_the_largest_swarm_the_default_grid_accepts_completes():
+    """25 CA-DQN robots, a node each of the default 5 x 5 grid (26 are refused), complete
+    the default mission."""
+    from cadqn_sb3.planners import make_planner
+    from cadqn_sb3.runtime.mission import run_mission
+    from cadqn_sb3.runtime.policies import load_policy_pair
+
+    with pytest.raises(ValueError, match="need a node each"):
+        MissionConfig(n_robots=26)
+    result = run_mission(MissionConfig(n_robots=25), make_planner("cadqn", load_policy_pair()), seed=0)
+    assert result.success and result.collisions == 0

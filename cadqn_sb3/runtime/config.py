@@ -196,6 +196,12 @@ class MissionConfig:
             if not _finite(time) or time < 0:
                 raise ValueError(f"fail: time must be a finite number of seconds >= 0, got {time!r}")
         check_limits(self)
+        if self.planner == "cadqn" and self.n_robots > self.grid_size**2:
+            size = math.ceil(math.sqrt(self.n_robots))
+            raise ValueError(
+                f"n_robots: {self.n_robots} CA-DQN robots need a node each, and a {self.grid_size} x {self.grid_size} "
+                f"context grid has {self.grid_size**2}; use grid_size >= {size} or fewer robots"
+            )
 
     @property
     def spacing(self) -> float:
