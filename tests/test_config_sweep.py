@@ -46,6 +46,7 @@ def rows_of(entries: list[tuple[int, str, str, float | None]]) -> list[dict[str,
             "success": ok,
             "completion_time_s": str(t),
             "close_pairs": "1",
+            "search": "spread" if i == 1 else "coverage",
         }
         for i, v, ok, t in entries
     ]
@@ -58,6 +59,7 @@ def test_the_summary_counts_refusals_completion_and_ratios_to_the_coalition():
     summary = {r["variant"]: r for r in STUDY.summarise(STUDY.settings(), rows_of(entries))}
     assert summary["cadqn-on"]["configs"] == 3 and summary["cadqn-on"]["refused"] == 1
     assert summary["cadqn-on"]["completed_pct"] == 50.0 and summary["coalition-on"]["completed_pct"] == 100.0
+    assert summary["cadqn-on"]["completed_pct_coverage"] == 100.0 and summary["cadqn-on"]["completed_pct_spread"] == 0.0
     assert summary["cadqn-on"]["time_ratio_median"] == 3.0 and summary["cadqn-off"]["ratio_above_3x"] == 1
 
 

@@ -25,6 +25,7 @@ from cadqn_sb3.planners import make_planner
 from cadqn_sb3.runtime.config import MissionConfig
 from cadqn_sb3.runtime.limits import MISSION_LIMITS
 from cadqn_sb3.runtime.mission import mission_sweep, run_mission
+from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.studies.study import setting_label
 
 #: The generator seed of the configurations (configuration ``i`` draws from ``(CONFIG_SEED, i)``).
@@ -36,6 +37,11 @@ VARIANTS = {
     "coalition-on": ("coalition", True),
     "coalition-off": ("coalition", False),
 }
+
+
+def _share_done(rows: list[dict[str, str]]) -> float | None:
+    """The share of ``rows`` that completed, %."""
+    return 100.0 * sum(r["success"] == "True" for r in rows) / len(rows) if rows else None
 
 
 def random_config(index: int) -> dict[str, Any]:
@@ -121,8 +127,8 @@ class ConfigSweep:
         }
 
     def summarise(self, settings: list[dict[str, Any]], rows: list[dict[str, str]]) -> list[dict[str, Any]]:
-        """Per variant: configurations run, refused, % completed of the accepted ones, the
-        time ratio to the coalition (layer on) where both completed (median, max, share
+        """Per variant: configurations run, refused, % completed of the accepted ones (all,
+        and by search rule), the time ratio to the coalition (layer on) where both completed (median, max, share
         above 3x), and close pairs per mission."""
         by = {(int(r["config"]), r["variant"]): r for r in rows}
         configs = sorted({int(r["config"]) for r in rows})
@@ -142,6 +148,10 @@ class ConfigSweep:
                     "configs": len(mine),
                     "refused": len(mine) - len(accepted),
                     "completed_pct": 100.0 * len(done) / len(accepted) if accepted else None,
+                    **{
+                        f"completed_pct_{rule}": _share_done([r for r in accepted if r["search"] == rule])
+                        for rule in SEARCH_RULES
+                    },
                     "time_ratio_median": float(np.median(ratios)) if ratios else None,
                     "time_ratio_max": max(ratios) if ratios else None,
                     "ratio_above_3x": sum(x > 3 for x in ratios),
