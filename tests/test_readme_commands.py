@@ -93,27 +93,21 @@ def test_the_readme_command_runs(command, clone):
     run(argv(command), clone)
 
 
+def make_recipe(target: str) -> str:
+    """The commands ``make TARGET`` would run, with this venv as the Makefile's (no reinstall: ``-o STAMP``)."""
+    argv = ["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), target, f"VENV={sys.prefix}"]
+    return subprocess.run(argv, capture_output=True, text=True, check=True).stdout
+
+
 def test_make_demo_runs_its_recipe(clone):
-    # the recipe make would run, with this venv as the Makefile's (no reinstall: -o STAMP)
-    recipe = subprocess.run(
-        ["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), "demo", f"VENV={sys.prefix}"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
+    recipe = make_recipe("demo")
     assert "cadqn mission" in recipe
     run(["bash", "-ec", recipe], clone)
     assert (clone / "out" / "demo" / "mission.png").exists()
 
 
 def test_make_test_runs_this_suite():
-    recipe = subprocess.run(
-        ["make", "-s", "-n", "-C", str(ROOT), "-o", str(STAMP), "test", f"VENV={sys.prefix}"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    assert "-m pytest" in recipe
+    assert "-m pytest" in make_recipe("test")
 
 
 #: Runs ``python -m MODULE ARGS`` unchanged, then reports torch's thread count.

@@ -110,19 +110,19 @@ def test_a_file_that_is_not_a_store_is_refused_in_one_line_naming_it(tmp_path, c
     assert "\n" not in str(err.value)
 
 
-def test_a_store_whose_table_was_dropped_is_refused_in_one_line(tmp_path):
+@pytest.mark.parametrize(
+    "edit, refusal",
+    [
+        ("DROP TABLE runs", r"time_vs_robots.db is not a usable study store \(no such table: runs\)"),
+        ("UPDATE meta SET value = 'mrt_share' WHERE key = 'study'", r"holds study 'mrt_share', not 'time_vs_robots'"),
+    ],
+    ids=["table dropped", "another study"],
+)
+def test_a_store_edited_out_of_shape_is_refused_in_one_line(tmp_path, edit, refusal):
     run_tiny(tmp_path)
     with sqlite3.connect(tmp_path / "time_vs_robots.db") as db:
-        db.execute("DROP TABLE runs")
-    with pytest.raises(ValueError, match=r"time_vs_robots.db is not a usable study store \(no such table: runs\)"):
-        run_tiny(tmp_path)
-
-
-def test_a_store_of_another_study_is_refused(tmp_path):
-    run_tiny(tmp_path)
-    with sqlite3.connect(tmp_path / "time_vs_robots.db") as db:
-        db.execute("UPDATE meta SET value = 'mrt_share' WHERE key = 'study'")
-    with pytest.raises(ValueError, match=r"holds study 'mrt_share', not 'time_vs_robots'"):
+        db.execute(edit)
+    with pytest.raises(ValueError, match=refusal):
         run_tiny(tmp_path)
 
 

@@ -9,6 +9,7 @@ import pytest
 import yaml
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from cadqn_sb3.export.promote import POLICY_FILES
 from cadqn_sb3.training import SB3_TAGS, TAGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -216,19 +217,7 @@ def test_packaging_writes_every_shipped_file(curriculum):
     )
     assert out.returncode == 0, out.stderr[-3000:]
     folder = curriculum / "pretrained" / "conflict_paper"
-    expected = {
-        "model.zip",
-        "config.yml",
-        "args.yml",
-        "training_curve.png",
-        "evaluation.json",
-        "evaluation.txt",
-        "policy.safetensors",
-        "policy.onnx",
-        "provenance.json",
-        "README.md",
-    }
-    assert expected <= {p.name for p in folder.iterdir()}
+    assert set(POLICY_FILES) <= {p.name for p in folder.iterdir()}
     figure = curriculum / "figures" / "training_curve_conflict_paper.png"
     assert figure.read_bytes() == (folder / "training_curve.png").read_bytes()
     assert "library_name: stable-baselines3" in (folder / "README.md").read_text()

@@ -43,6 +43,8 @@ OPTIMIZE = [
 ]
 #: rl-zoo's record_video has no --gym-packages: import the plugin, then run the script unchanged
 RECORD_VIDEO = [sys.executable, "-c", "import cadqn_sb3, runpy; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"]
+#: rl-zoo's record_video through the plugin's wrapper, on the conflict-free env
+RECORD_VIDEO_WRAPPER = [sys.executable, "-m", "cadqn_sb3.training.zoo", "record_video", "--algo", "dqn", "--env", FREE]
 #: A short rl-zoo training on two subprocess envs (more ``--hyperparams`` may follow).
 SUBPROC_TRAIN = [*TRAIN, "-n", "300", "--vec-env", "subproc", "--hyperparams", "n_envs:2"]
 
@@ -202,51 +204,14 @@ def test_plot_train_through_the_plugins_wrapper_writes_the_figure(free_run):
 def test_record_video_through_the_plugins_wrapper_films_the_shipped_policy(tmp_path):
     import cadqn_sb3
 
-    ok(
-        [
-            sys.executable,
-            "-m",
-            "cadqn_sb3.training.zoo",
-            "record_video",
-            "--algo",
-            "dqn",
-            "--env",
-            FREE,
-            "-f",
-            str(cadqn_sb3.pretrained_zoo_folder()),
-            "--exp-id",
-            "1",
-            "-n",
-            "40",
-            "-o",
-            "videos",
-            "--trust-checkpoint",
-        ],
-        tmp_path,
-        timeout=300,
-    )
+    ok([*RECORD_VIDEO_WRAPPER, "-f", str(cadqn_sb3.pretrained_zoo_folder()), "--exp-id", "1", "-n", "40", "-o", "videos",
+        "--trust-checkpoint"], tmp_path, timeout=300)  # fmt: skip
     (video,) = (tmp_path / "videos").glob("*.mp4")
     assert video.stat().st_size > 1000
 
 
 def test_record_video_through_the_plugins_wrapper_needs_trust(tmp_path):
-    out = run(
-        [
-            sys.executable,
-            "-m",
-            "cadqn_sb3.training.zoo",
-            "record_video",
-            "--algo",
-            "dqn",
-            "--env",
-            FREE,
-            "-f",
-            "logs",
-            "--exp-id",
-            "1",
-        ],
-        tmp_path,
-    )
+    out = run([*RECORD_VIDEO_WRAPPER, "-f", "logs", "--exp-id", "1"], tmp_path)
     assert out.returncode == 2 and "--trust-checkpoint" in out.stderr and "Traceback" not in out.stderr
 
 
