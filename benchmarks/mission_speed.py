@@ -1,5 +1,5 @@
 """Mission simulation speed: simulated seconds per wall second, and robot decisions per
-second, with 3, 6 and 15 robots on one core (SPEC section 9: >= 200x real time with 15;
+second, with 3, 6 and 15 robots on one core (the runtime's target: >= 200x real time with 15;
 aim 1000x).
 
 Runs whole missions on the paper's comparison setting (90 x 90 m, 15 targets, r_g 20 m,

@@ -1,4 +1,4 @@
-"""The SPEC section 9 mission targets, measured: the comparison setting (90 x 90 m, 15
+"""The runtime's mission targets, measured: the comparison setting (90 x 90 m, 15
 targets, r_g 20 m, 30 x 30 m box, 300 s), ``--seeds`` missions per swarm size, for CA-DQN
 with the safety layer off and on, with the node handover off beside on (layer off), and
 the coalition baseline (same search pace, start, time limit). Prints one row per
@@ -22,7 +22,7 @@ from cadqn_sb3.runtime import MissionConfig, run_mission
 from cadqn_sb3.runtime.policies import load_policy_pair
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0)
-#: SPEC section 9's fault setting.
+#: The targets' fault setting.
 FAULTS = {"noise": 3.0, "miss_prob": 0.3, "fail": ((0, 30.0),)}
 #: (planner, right of way, node handover, safety layer) rows.
 ROWS = (

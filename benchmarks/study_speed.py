@@ -1,5 +1,5 @@
 """Wall time of the paper's "mission time vs swarm size" study (13 swarm sizes x 100 runs
-of 200 x 200 m missions) on this machine (issue 6 target: under 15 minutes).
+of 200 x 200 m missions) on this machine (the target: under 15 minutes).
 
 Runs the study at a reduced ``--runs R`` on ``--workers`` processes (default: every
 core) into a temporary folder and extrapolates to the full size: the runs of a setting
