@@ -45,6 +45,7 @@ from cadqn_sb3.runtime.cadqn_planner import MATE_GOALS
 from cadqn_sb3.runtime.config import RIGHT_OF_WAY
 from cadqn_sb3.runtime.context_grid import build_lattice
 from cadqn_sb3.runtime.policies import load_policy_pair
+from cadqn_sb3.runtime.robot_plan import RobotPlan
 
 BASE = MissionConfig(area=(90.0, 90.0), n_targets=15, r_global=20.0, swarm_radius=15.0, time_limit=300.0, safety=False)
 CLASSES = (
@@ -67,16 +68,16 @@ START_TIME = 3.0
 OFF_NODE = 1.0
 
 
-def chosen_cell(plan: dict, goal: np.ndarray, relative: bool, hale: np.ndarray) -> tuple[int, int] | None:
+def chosen_cell(plan: RobotPlan, goal: np.ndarray, relative: bool, hale: np.ndarray) -> tuple[int, int] | None:
     """The cell of the action a robot's command came from (None: a target point that
     matches no action)."""
     point = goal + hale if relative else goal
-    for a in np.flatnonzero(plan["allowed"])[::-1]:  # STAY last in MOVES, checked first: ties go to it
-        dest, on_target = plan["destinations"][a]
+    for a in np.flatnonzero(plan.allowed)[::-1]:  # STAY last in MOVES, checked first: ties go to it
+        dest, on_target = plan.destinations[a]
         if on_target != (not relative):
             continue
         if np.allclose(dest, point, atol=1e-6):
-            return plan["own"][0] + int(MOVES[a, 0]), plan["own"][1] + int(MOVES[a, 1])
+            return plan.own[0] + int(MOVES[a, 0]), plan.own[1] + int(MOVES[a, 1])
     return None
 
 
@@ -96,14 +97,14 @@ def classify(snap: dict, i: int, j: int, time: float) -> str:
     if not rel[i] or not rel[j]:
         return "target"
     ci, cj = snap["cells"][i], snap["cells"][j]
-    collide = ci == cj or (ci == pj["own"] and cj == pi["own"])
+    collide = ci == cj or (ci == pj.own and cj == pi.own)
     if collide:
-        i_has, j_has = j in pi["board"], i in pj["board"]
-        if i_has and j_has and pi["origin"] == pj["origin"]:
-            agree = pi["board"][j] == (pj["own"], pj["goal"]) and pj["board"][i] == (pi["own"], pi["goal"])
+        i_has, j_has = j in pi.board, i in pj.board
+        if i_has and j_has and pi.origin == pj.origin:
+            agree = pi.board[j] == (pj.own, pj.goal) and pj.board[i] == (pi.own, pi.goal)
             return "policy" if agree else "disagree"
         return "one-sided" if (i_has or j_has) else "free"
-    if ci == pj["own"] or cj == pi["own"]:
+    if ci == pj.own or cj == pi.own:
         return "follow"
     if max(snap["off"][i], snap["off"][j]) > OFF_NODE:
         return "off-node"
@@ -119,7 +120,7 @@ def snapshot(cfg: MissionConfig, planner: CadqnPlanner, obs, commands) -> dict:
         if p is None:
             continue
         cells[k] = chosen_cell(p, commands.goal[k], bool(commands.relative[k]), obs.hale)
-        off[k] = float(np.hypot(*(obs.robots[k] - lattice.positions[lattice.node(*p["own"])])))
+        off[k] = float(np.hypot(*(obs.robots[k] - lattice.positions[lattice.node(*p.own)])))
     mem = planner.beliefs
     inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
     busy = (mem.known & (mem.need > 0) & inside).any(axis=1)

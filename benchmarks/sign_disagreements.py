@@ -61,9 +61,9 @@ def one(args: tuple[str, int, int]) -> Counter:
             waiting = [now if now is not old else {} for now, old in zip(planner.beliefs.waiting, before, strict=True)]
             pursuing = planner.intentions.target.tolist()
             for k, plan, m, mate in board_pairs(plans):
-                cell, goal = plan["board"][m]
+                cell, goal = plan.board[m]
                 counts["pairs"] += 1
-                if goal_signs(goal, cell) == goal_signs(mate["goal"], mate["own"]):
+                if goal_signs(goal, cell) == goal_signs(mate.goal, mate.own):
                     counts["agree"] += 1
                     continue
                 mine, theirs = given(waiting[k], m), given(waiting[m], m)

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from cadqn_sb3.runtime import CadqnPlanner, Commands, Mission, MissionConfig, Observation, Planner, PlannerSetup, run_mission
 from cadqn_sb3.runtime.context_grid import assign_nodes, build_lattice
+from cadqn_sb3.runtime.robot_plan import RobotPlan
 from doubles import greedy_pair
 
 CFG = MissionConfig(n_robots=3, n_targets=2, area=(50.0, 50.0), time_limit=20.0, safety=False)
@@ -151,14 +152,32 @@ def test_an_unknown_mate_goal_model_is_refused():
         CadqnPlanner(None, mate_goals="telepathy")
 
 
+def board_plan(conflict: bool, board: dict) -> RobotPlan:
+    """A plan that holds only an SI verdict and a board (the rest is STAY in place)."""
+    stay = np.arange(5) == 4
+    return RobotPlan(
+        conflict=conflict,
+        origin=(0, 0) if conflict else None,
+        state=np.zeros(2),
+        mask=stay,
+        allowed=stay,
+        destinations=[],
+        own=(0, 0),
+        goal=(0, 0),
+        board=board,
+        neighbours=[],
+        targets=[],
+    )
+
+
 def test_board_pairs_lists_each_robot_and_planned_board_mate():
     from cadqn_sb3.runtime.cadqn_planner import board_pairs, goal_signs
 
     plans = {
-        0: {"conflict": True, "board": {1: ((1, 1), (2, 1)), 2: ((0, 1), (0, 0))}},
-        1: {"conflict": True, "board": {0: ((0, 0), (1, 0))}},
+        0: board_plan(True, {1: ((1, 1), (2, 1)), 2: ((0, 1), (0, 0))}),
+        1: board_plan(True, {0: ((0, 0), (1, 0))}),
         2: None,  # no node left: never a pair
-        3: {"conflict": False, "board": {}},
+        3: board_plan(False, {}),
     }
     assert [(k, m) for k, _, m, _ in board_pairs(plans)] == [(0, 1), (1, 0)]
     assert all(mate is plans[m] for _, _, m, mate in board_pairs(plans))

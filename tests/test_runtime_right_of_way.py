@@ -35,20 +35,20 @@ def test_the_policies_read_the_games_masks_and_the_right_of_way_only_holds_back(
                 commands = planner.decide(obs)
                 mission.command(commands)
                 for conflict, policy in ((True, pair.conflict), (False, pair.conflict_free)):
-                    ks = [k for k, p in planner.last_plans.items() if p is not None and p["conflict"] == conflict]
+                    ks = [k for k, p in planner.last_plans.items() if p is not None and p.conflict == conflict]
                     for row, k in enumerate(ks):
                         plan, a = planner.last_plans[k], int(policy.actions[row])
-                        assert np.array_equal(policy.masks[row], plan["mask"])
-                        assert not (plan["allowed"] & ~plan["mask"]).any()
+                        assert np.array_equal(policy.masks[row], plan.mask)
+                        assert not (plan.allowed & ~plan.mask).any()
                         if conflict:
-                            corner = (plan["own"][0] - plan["origin"][0], plan["own"][1] - plan["origin"][1])
-                            at_rest = plan["goal"] == plan["own"] and all(c == g for c, g in plan["board"].values())
+                            corner = (plan.own[0] - plan.origin[0], plan.own[1] - plan.origin[1])
+                            at_rest = plan.goal == plan.own and all(c == g for c, g in plan.board.values())
                             board_moves = move_mask(corner, 2, 2)
-                            assert np.array_equal(plan["mask"], np.arange(5) == int(Action.STAY) if at_rest else board_moves)
+                            assert np.array_equal(plan.mask, np.arange(5) == int(Action.STAY) if at_rest else board_moves)
                             boards += 1
-                        done = a if plan["allowed"][a] else int(Action.STAY)
+                        done = a if plan.allowed[a] else int(Action.STAY)
                         held += done != a
-                        point, on_target = plan["destinations"][done]
+                        point, on_target = plan.destinations[done]
                         expected = point if on_target else point - obs.hale
                         assert np.allclose(commands.goal[k], expected) and commands.relative[k] == (not on_target)
             mission.advance()
@@ -71,9 +71,9 @@ def test_a_neighbour_presumed_failed_is_an_obstacle_never_a_board_mate():
                 if plan is None or not presumed[k, 0] or not obs.near[k, 0]:
                     continue
                 checked += 1
-                assert 0 not in plan["board"]
-                for a in np.flatnonzero(plan["allowed"][: int(Action.STAY)]):
-                    point, _ = plan["destinations"][a]
+                assert 0 not in plan.board
+                for a in np.flatnonzero(plan.allowed[: int(Action.STAY)]):
+                    point, _ = plan.destinations[a]
                     assert np.hypot(*(point - obs.robots[0])) >= planner.clearance
         mission.advance()
     assert checked > 0

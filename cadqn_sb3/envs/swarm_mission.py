@@ -22,6 +22,7 @@ from cadqn_sb3.runtime.cadqn_planner import CadqnPlanner, act_on_states
 from cadqn_sb3.runtime.config import MissionConfig
 from cadqn_sb3.runtime.mission import Mission
 from cadqn_sb3.runtime.policies import PolicyPair
+from cadqn_sb3.runtime.robot_plan import RobotPlan
 
 #: Reward for each visit a robot makes (a target neutralised, or one step of an MRT).
 VISIT_REWARD = 1.0
@@ -248,21 +249,21 @@ class SwarmMission(ParallelEnv):
             plan = self._plans.get(k) if not self.mission.done else None
             out[a] = {
                 "action_mask": self._mask(plan).astype(np.int8),
-                "allowed": self._mask(plan, "allowed").astype(np.int8),
-                "conflict": bool(plan and plan["conflict"]),
+                "allowed": self._mask(plan, allowed=True).astype(np.int8),
+                "conflict": bool(plan is not None and plan.conflict),
                 "time": self.mission.time,
             }
         return out
 
     @staticmethod
-    def _mask(plan: dict | None, key: str = "mask") -> np.ndarray:
-        """The plan's ``mask`` (what the policy reads) or ``allowed`` (what the right of
-        way leaves of it); only STAY without a plan."""
+    def _mask(plan: RobotPlan | None, allowed: bool = False) -> np.ndarray:
+        """The plan's ``mask`` (what the policy reads) or, if ``allowed``, what the right
+        of way leaves of it; only STAY without a plan."""
         if plan is None:
             mask = np.zeros(N_ACTIONS, dtype=bool)
             mask[Action.STAY] = True
             return mask
-        return np.asarray(plan[key], dtype=bool)
+        return np.asarray(plan.allowed if allowed else plan.mask, dtype=bool)
 
     def observe_robot(self, k: int) -> np.ndarray:
         """Robot ``k``'s observation of the current decision (see the class doc)."""
@@ -273,18 +274,18 @@ class SwarmMission(ParallelEnv):
         if plan is None:
             return vec
         grids = {c: vec[f[f"grid_{c}"]].reshape(g, g) for c in GRID_CHANNELS}  # views into vec
-        grids["own"][plan["own"][1], plan["own"][0]] = 1.0
-        for x, y in plan["neighbours"]:
+        grids["own"][plan.own[1], plan.own[0]] = 1.0
+        for x, y in plan.neighbours:
             grids["neighbours"][y, x] = 1.0
-        for (x, y), need in plan["targets"]:
+        for (x, y), need in plan.targets:
             grids["targets"][y, x] = max(grids["targets"][y, x], min(need / self.config.mrt_need, 1.0))
-        gx, gy = plan["goal"]
+        gx, gy = plan.goal
         if 0 <= gx < g and 0 <= gy < g:
             grids["goal"][gy, gx] = 1.0
         for x, y in self.planner.last_lattice.missing:
             grids["outside"][y, x] = 1.0
-        state = np.asarray(plan["state"], dtype=np.float32)
-        if plan["conflict"]:
+        state = np.asarray(plan.state, dtype=np.float32)
+        if plan.conflict:
             vec[f["conflict"]] = 1.0
             vec[f["conflict_state"]] = state
         else:

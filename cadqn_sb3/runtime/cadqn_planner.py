@@ -85,6 +85,7 @@ from cadqn_sb3.runtime.hale import HALE_GAIN
 from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
+from cadqn_sb3.runtime.robot_plan import RobotPlan
 from cadqn_sb3.runtime.scenario import Scenario, identify
 from cadqn_sb3.runtime.search import SPREAD_NODES, Intentions, SwarmLead, Sweep, formation_node, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
@@ -174,7 +175,7 @@ class CadqnPlanner:
         plans = self.plan(obs)
         return self.commands(obs, plans, self.act(plans))
 
-    def plan(self, obs: Observation) -> dict[int, dict | None]:
+    def plan(self, obs: Observation) -> dict[int, RobotPlan | None]:
         """Every operational robot's plan of this decision (steps 1-5 of the module
         doc): own and goal cells, SI verdict, board, state, mask, each action's
         destination; None for a robot left without a node. Also kept in ``last_plans``."""
@@ -197,18 +198,18 @@ class CadqnPlanner:
             else build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
         )
 
-        def plan_each() -> dict[int, dict | None]:
+        def plan_each() -> dict[int, RobotPlan | None]:
             return {k: self._plan(obs, k, views[of_robot[k]][0], failed[k], views[of_robot[k]][1]) for k in alive}
 
         self._own_goals: dict[int, np.ndarray] = {}
         if self.mate_goals == "oracle":  # a first pass for every robot's own goal
-            own = {k: (p["goal"], views[of_robot[k]][0].lattice) for k, p in plan_each().items() if p is not None}
+            own = {k: (p.goal, views[of_robot[k]][0].lattice) for k, p in plan_each().items() if p is not None}
             self._own_goals = {k: lattice.positions[lattice.shape.numbers[goal]] for k, (goal, lattice) in own.items()}
         plans = plan_each()
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
-        self.conflict_decisions += sum(p is not None and p["conflict"] for p in plans.values())
+        self.conflict_decisions += sum(p is not None and p.conflict for p in plans.values())
         return plans
 
     def _views(
@@ -235,7 +236,7 @@ class CadqnPlanner:
             views[lead] = (sight, _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds))
         return views, of_robot
 
-    def act(self, plans: dict[int, dict | None]) -> dict[int, int]:
+    def act(self, plans: dict[int, RobotPlan | None]) -> dict[int, int]:
         """Each planned robot's move from its policy (step 6): all conflict states in one
         ``act`` call, all conflict-free states in another; ``ValueError`` if a policy
         picks a masked move."""
@@ -243,7 +244,7 @@ class CadqnPlanner:
             raise RuntimeError("this CadqnPlanner has no policies: it plans only (give it a PolicyPair to act)")
         return act_on_states(self.policies, *plan_arrays(plans))
 
-    def commands(self, obs: Observation, plans: dict[int, dict | None], actions: dict[int, int]) -> Commands:
+    def commands(self, obs: Observation, plans: dict[int, RobotPlan | None], actions: dict[int, int]) -> Commands:
         """The commands for the robots' moves: the node each move leads to (a lattice
         node as an offset from the HALE, a target node in the world). A robot without a
         plan or a move holds its place in the swarm; a masked move, or one the right of
@@ -255,7 +256,7 @@ class CadqnPlanner:
             plan = plans.get(k)
             if plan is None:
                 continue
-            point, on_target = plan["destinations"][a if plan["allowed"][a] else _STAY]
+            point, on_target = plan.destinations[a if plan.allowed[a] else _STAY]
             offsets[k] = point if on_target else point - obs.hale
             relative[k] = not on_target
         arrive = np.full(n, obs.time + MOVE_SHARE * self.cfg.decision_period)
@@ -268,7 +269,7 @@ class CadqnPlanner:
             wait &= relative
         return Commands(offsets, relative, arrive, wait)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> dict | None:  # noqa: C901 - the whole plan of one robot
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> RobotPlan | None:  # noqa: C901 - the whole plan of one robot
         """One robot's grid, allocation, goal node, SI verdict, state, mask and the
         destination of each action; None if no node is left for it. ``failed``: the
         neighbours it presumes failed; ``box``: the live targets each robot remembers in
@@ -376,19 +377,19 @@ class CadqnPlanner:
                 ends[a] = points[g if g >= 0 else node]
         yield_to = nb_ids if right_of_way == "all" or not mutual else [r for r in nb_ids if r not in mutual]
         allowed = np.array(self._right_of_way(k, yield_to, nodes, sight, points, ends, available))
-        return {
-            "conflict": verdict.conflict,
-            "state": state,
-            "mask": mask,
-            "allowed": allowed,
-            "destinations": destinations,
-            "own": own,
-            "goal": goal,
-            "origin": verdict.origin,
-            "board": {r: (cells[r], g) for r, g in zip(board, mate_goals, strict=False)},
-            "neighbours": nb_cells,
-            "targets": [(cell[g], n) for g, n in zip(target_node, need, strict=False) if g >= 0],
-        }
+        return RobotPlan(
+            conflict=verdict.conflict,
+            origin=verdict.origin,
+            state=state,
+            mask=mask,
+            allowed=allowed,
+            destinations=destinations,
+            own=own,
+            goal=goal,
+            board={r: (cells[r], g) for r, g in zip(board, mate_goals, strict=False)},
+            neighbours=nb_cells,
+            targets=[(cell[g], n) for g, n in zip(target_node, need, strict=False) if g >= 0],
+        )
 
     def _right_of_way(
         self,
@@ -422,16 +423,16 @@ class CadqnPlanner:
                 allowed[a] = _clear_of(end, avoid, min_square)
         return allowed
 
-    def _measure_agreement(self, plans: dict) -> None:
+    def _measure_agreement(self, plans: dict[int, RobotPlan | None]) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
         pairs = nodes = signs = boards = 0
-        own_signs = {k: goal_signs(p["goal"], p["own"]) for k, p in plans.items() if p is not None}  # each mate's, once
+        own_signs = {k: goal_signs(p.goal, p.own) for k, p in plans.items() if p is not None}  # each mate's, once
         for k, plan, m, mate in board_pairs(plans):
-            cell_m, goal_m = plan["board"][m]
+            cell_m, goal_m = plan.board[m]
             pairs += 1
-            nodes += cell_m == mate["own"]
+            nodes += cell_m == mate.own
             signs += goal_signs(goal_m, cell_m) == own_signs[m]
-            boards += bool(mate["conflict"] and mate["origin"] == plan["origin"] and k in mate["board"])
+            boards += bool(mate.conflict and mate.origin == plan.origin and k in mate.board)
         self._agreement += (pairs, nodes, signs, boards)
 
 
@@ -586,14 +587,14 @@ def _clear_of(point: list[float], avoid: list[list[float]], min_square: float) -
     return True
 
 
-def board_pairs(plans: dict[int, dict | None]) -> Iterator[tuple[int, dict, int, dict]]:
+def board_pairs(plans: dict[int, RobotPlan | None]) -> Iterator[tuple[int, RobotPlan, int, RobotPlan]]:
     """Every (robot, board mate) pair of one decision's ``plans`` in which both made a
     plan: ``(k, k's plan, mate, the mate's plan)``, the robot's conflict board holding the
-    mate (``plan["board"][mate]``: the mate's cell and goal as the robot pictures them)."""
+    mate (``plan.board[mate]``: the mate's cell and goal as the robot pictures them)."""
     for k, plan in plans.items():
-        if plan is None or not plan["conflict"]:
+        if plan is None or not plan.conflict:
             continue
-        for m in plan["board"]:
+        for m in plan.board:
             mate = plans.get(m)
             if mate is not None:
                 yield k, plan, m, mate
@@ -605,16 +606,16 @@ def goal_signs(goal: tuple[int, int], node: tuple[int, int]) -> tuple[int, int]:
     return (gx > x) - (gx < x), (gy > y) - (gy < y)
 
 
-def plan_arrays(plans: dict[int, dict | None]) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+def plan_arrays(plans: dict[int, RobotPlan | None]) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
     """The planned robots' ids, conflict flags, states (zero-padded to the conflict
     state's size) and masks, in id order."""
     ks = [k for k in sorted(plans) if plans[k] is not None]
-    conflict = np.array([plans[k]["conflict"] for k in ks], dtype=bool)
+    conflict = np.array([plans[k].conflict for k in ks], dtype=bool)
     states = np.zeros((len(ks), CONFLICT_STATE_SIZE), dtype=np.float32)
     for row, k in enumerate(ks):
-        state = plans[k]["state"]
+        state = plans[k].state
         states[row, : len(state)] = state
-    masks = np.array([plans[k]["mask"] for k in ks], dtype=bool).reshape(len(ks), N_ACTIONS)
+    masks = np.array([plans[k].mask for k in ks], dtype=bool).reshape(len(ks), N_ACTIONS)
     return ks, conflict, states, masks
 
 
