@@ -86,7 +86,7 @@ from cadqn_sb3.runtime.memory import Beliefs
 from cadqn_sb3.runtime.planner import Commands, Observation, PlannerSetup
 from cadqn_sb3.runtime.policies import PolicyPair
 from cadqn_sb3.runtime.robot_plan import RobotPlan
-from cadqn_sb3.runtime.scenario import Scenario, identify
+from cadqn_sb3.runtime.scenario import Node, Scenario, identify
 from cadqn_sb3.runtime.search import SPREAD_NODES, Intentions, SwarmLead, Sweep, formation_node, unit
 from cadqn_sb3.runtime.sensors import pairwise_distances, pairwise_hypot
 
@@ -115,9 +115,10 @@ _HOLD = (_HOLD_MASK, _HOLD_MASK.tolist(), [_STAY])
 class CadqnPlanner:
     """The CA-DQN stack (see the module doc) behind the planner interface.
 
-    After each decision ``last_plans`` holds every robot's plan of that tick (its own
-    and goal cells, SI verdict, board, state, the mask its policy reads and
-    ``allowed``, what the right of way leaves of it), for inspection.
+    After each decision ``last_plans`` holds every robot's plan of that tick (a
+    :class:`~cadqn_sb3.runtime.robot_plan.RobotPlan`: its own and goal cells, SI verdict,
+    board, state, the mask its policy reads and ``allowed``, what the right of way leaves
+    of it), for inspection.
 
     :param policies: the conflict and conflict-free policies (None: a planner that
         only plans, for an environment whose agents choose the moves).
@@ -149,6 +150,8 @@ class CadqnPlanner:
         self.leads = [SwarmLead(cfg.search_speed, HALE_GAIN, limit) for _ in range(n)]
         self.intentions = Intentions(n, m, cfg.search_speed)
         self.clearance = cfg.safety_distance + CLEARANCE_MARGIN
+        # the search rule's grid centre and spread (:func:`formation_node`)
+        self._formation = ((cfg.grid_size - 1) / 2, SPREAD_NODES if cfg.search == "spread" else 0.0)
         self.decisions = 0
         self.conflict_decisions = 0
         self._agreement = np.zeros(4, dtype=np.int64)  # pairs, same node, same signs, same board
@@ -179,46 +182,47 @@ class CadqnPlanner:
         """Every operational robot's plan of this decision (steps 1-5 of the module
         doc): own and goal cells, SI verdict, board, state, mask, each action's
         destination; None for a robot left without a node. Also kept in ``last_plans``."""
-        cfg, mem = self.cfg, self.beliefs
+        cfg = self.cfg
         tick = round(float(obs.time / cfg.decision_period))
         # each robot's priority this tick (0 first): ids in order, rotating by one each
         # tick, so no robot is held back for long (every robot counts the ticks alike)
         self._ranks = [(r - tick) % cfg.n_robots for r in range(cfg.n_robots)]
-        mem.record_visits(obs.visits)
-        mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
-        failed = mem.presumed_failed(obs.time).tolist()
-        near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
-        inside = near_hale[..., 0] & near_hale[..., 1]
-        live = mem.known & (mem.need > 0)
+        failed, live, inside = self._remember(obs)
         alive = obs.alive.nonzero()[0].tolist()
-        views, of_robot = self._views(obs, live, inside, alive)
+        views = self._views(obs, live, inside, alive)
         self.last_lattice = (
-            views[of_robot[alive[0]]][0].lattice
+            views[alive[0]][0].lattice
             if alive
             else build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
         )
-
-        def plan_each() -> dict[int, RobotPlan | None]:
-            return {k: self._plan(obs, k, views[of_robot[k]][0], failed[k], views[of_robot[k]][1]) for k in alive}
-
         self._own_goals: dict[int, np.ndarray] = {}
         if self.mate_goals == "oracle":  # a first pass for every robot's own goal
-            own = {k: (p.goal, views[of_robot[k]][0].lattice) for k, p in plan_each().items() if p is not None}
-            self._own_goals = {k: lattice.positions[lattice.shape.numbers[goal]] for k, (goal, lattice) in own.items()}
-        plans = plan_each()
+            self._own_goals = _goal_points(self._plan_all(obs, views, failed), views)
+        plans = self._plan_all(obs, views, failed)
         self._measure_agreement(plans)
         self.last_plans = plans
         self.decisions += len(plans)
         self.conflict_decisions += sum(p is not None and p.conflict for p in plans.values())
         return plans
 
+    def _remember(self, obs: Observation) -> tuple[list[list[bool]], np.ndarray, np.ndarray]:
+        """Take this decision's sensing into every robot's memory; ``(failed, live,
+        inside)``: whom each robot presumes failed (``[k][r]``), which targets each
+        remembers live and which it remembers inside the swarm box (``(N, M)``)."""
+        cfg, mem = self.cfg, self.beliefs
+        mem.record_visits(obs.visits)
+        mem.remember(obs.time, obs.robots, obs.near, obs.readings, obs.need, obs.alive, cfg.capture_radius)
+        failed = mem.presumed_failed(obs.time).tolist()
+        near_hale = np.abs(mem.position - obs.hale) <= cfg.swarm_radius
+        return failed, mem.known & (mem.need > 0), near_hale[..., 0] & near_hale[..., 1]
+
     def _views(
         self, obs: Observation, live: np.ndarray, inside: np.ndarray, alive: list[int]
-    ) -> tuple[dict, dict[int, tuple]]:
+    ) -> dict[int, tuple["_Sight", "_Box"]]:
         """Each robot's lead (from its heading: toward the live target it makes for, zero
         once that target is inside the box, else along the route), and for
         each distinct lead the lattice, the sight and the box targets the robots with
-        that lead plan on; ``(views by lead, each robot's lead)``."""
+        that lead plan on; the sight and box targets of each robot of ``alive``."""
         cfg, mem = self.cfg, self.beliefs
         route = unit(self.route.goal(obs.hale, obs.time) - obs.hale)
         made_for = self.intentions.update(obs.time, obs.hale, live & obs.alive[:, None], mem.position).tolist()
@@ -234,7 +238,13 @@ class CadqnPlanner:
                 lattice = build_lattice(obs.hale, cfg.grid_size, cfg.spacing, cfg.swarm_radius, cfg.area)
             sight = _Sight.of(obs, lattice, cfg.r_local)
             views[lead] = (sight, _Box.of(obs, mem, sight, live & inside, self.capacity, self.kinds))
-        return views, of_robot
+        return {k: views[lead] for k, lead in of_robot.items()}
+
+    def _plan_all(
+        self, obs: Observation, views: dict[int, tuple["_Sight", "_Box"]], failed: list[list[bool]]
+    ) -> dict[int, RobotPlan | None]:
+        """The plan of each robot of ``views`` (its sight and box targets)."""
+        return {k: self._plan(obs, k, sight, failed[k], box) for k, (sight, box) in views.items()}
 
     def act(self, plans: dict[int, RobotPlan | None]) -> dict[int, int]:
         """Each planned robot's move from its policy (step 6): all conflict states in one
@@ -269,159 +279,80 @@ class CadqnPlanner:
             wait &= relative
         return Commands(offsets, relative, arrive, wait)
 
-    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> RobotPlan | None:  # noqa: C901 - the whole plan of one robot
-        """One robot's grid, allocation, goal node, SI verdict, state, mask and the
-        destination of each action; None if no node is left for it. ``failed``: the
-        neighbours it presumes failed; ``box``: the live targets each robot remembers in
-        the box."""
-        cfg, mem, lattice = self.cfg, self.beliefs, sight.lattice
-        right_of_way = cfg.right_of_way
-        cell = lattice.shape.cell_list
+    def _plan(self, obs: Observation, k: int, sight: "_Sight", failed: list[bool], box: "_Box") -> RobotPlan | None:
+        """Robot ``k``'s plan (steps 1-5 of the module doc); None if no node is left for
+        it. ``failed``: the neighbours it presumes failed; ``box``: the live targets each
+        robot remembers in the box."""
         nodes = sight.robot_nodes([k] + sight.neighbours[k])
         if k not in nodes:
             return None
-        mine, targets = box.span[k], box.ids[k]
-        if targets:
-            target_xy, need = box.xy[mine], box.need[mine].tolist()
-            target_node, positions, points = _target_nodes(
-                lattice, nodes.values(), target_xy, box.node_dist[mine], len(obs.robots) + box.targets[mine]
-            )
-        else:  # the lattice as it is
-            need, target_node, positions, points = [], [], sight.node_rows, lattice.position_list
-        on_target = {g for g in target_node if g >= 0}
-        ids = list(nodes)
-        cells = {r: cell[g] for r, g in nodes.items()}
-        own = cells[k]
-        nb_ids = ids[1:]
-        nb_cells = list(cells.values())[1:]  # (cells, like nodes, lists this robot first)
-        node_of_target = dict(zip(targets, target_node, strict=False))
-
-        # allocation over itself, the neighbours it does not presume failed, the targets in the box
-        choice: dict[int, int] = {}
-        if targets:
-            mates = [k] + [r for r in sight.neighbours[k] if not failed[r]]
-            forbidden = box.excluded[mine][:, mates].T
-            forbidden[0] = box.barred[mine]
-            assigned = allocate(box.robot_dist[mates, mine], box.need[mine], forbidden)
-            choice = {r: targets[a] for r, a in zip(mates, assigned.tolist(), strict=False) if a >= 0}
-            mem.note_allocation(k, choice, obs.time)
-
-        def target_cell(j: int) -> tuple[int, int]:
-            g = node_of_target[j]
-            return cell[g if g >= 0 else int(np.argmin(np.hypot(*(lattice.positions - target_xy[targets.index(j)]).T)))]
-
-        goals: dict[int, tuple[int, int]] = {}
-        own_goals = self._own_goals
-
-        def goal_of(r: int) -> tuple[int, int]:
-            if r not in goals:
-                if r != k and r in own_goals:  # the "oracle" diagnostic: the mate's own goal, in this grid
-                    goals[r] = cell[int(np.argmin(np.hypot(*(lattice.positions - own_goals[r]).T)))]
-                elif r in choice:
-                    goals[r] = target_cell(choice[r])
-                else:  # searching: the grid carries it; it keeps its place in the formation
-                    others = [c for q, c in cells.items() if q != r]
-                    goals[r] = formation_node(cells[r], others, exists, centre, spread_apart)
-            return goals[r]
-
-        in_order = sorted(ids)
-        exists = lattice.shape.numbers.__contains__
-        centre = (cfg.grid_size - 1) / 2
-        spread_apart = SPREAD_NODES if cfg.search == "spread" else 0.0
-
-        def verdict_of(r: int) -> Scenario:
-            """Robot ``r``'s SI verdict as this robot pictures it (``r``'s neighbours: the
-            robots this one senses that lie within ``r``'s local range)."""
-            others = [cell[node_of_target[j]] for j in targets if j != choice.get(r) and node_of_target[j] >= 0]
-            local = sight.local[r]
-            seen = [cells[q] for q in in_order if q != r and local[q] and not failed[q]]
-            return identify(cells[r], goal_of(r), others, seen, exists)
-
-        goal = goal_of(k)
-        verdict = verdict_of(k)
-        board, mate_goals, mutual = [], [], []
-        if verdict.conflict:
-            ox, oy = verdict.origin
-            board = [r for r in nb_ids if not failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1]
-            mate_goals = [goal_of(r) for r in board]
-            state = _board_state((own, *[cells[r] for r in board]), (goal, *mate_goals), (ox, oy), (k, *board)).copy()
-            # the mates left to the policy ("mutual": only those it pictures on this board)
-            mutual = (
-                board
-                if right_of_way != "mutual"
-                else [r for r in board if (v := verdict_of(r)).conflict and v.origin == verdict.origin]
-            )
-            corner = own[0] - ox, own[1] - oy
-            if goal == own and all(g == cells[r] for r, g in zip(board, mate_goals, strict=False)):
-                mask, available, moves = _HOLD  # the game's end: every robot on its goal
-            else:
-                mask = _BOARD_MASKS[corner].copy()
-                available, moves = _BOARD_MOVES[corner]
-        else:
-            state = conflict_free_state(own, goal)
-            if goal == own:  # on its goal: the free game's end
-                mask, available, moves = _HOLD
-            else:
-                mask = move_mask(own, cfg.grid_size, cfg.grid_size, verdict.blocked | set(nb_cells) | lattice.missing)
-                available = mask.tolist()
-                moves = [a for a, free in enumerate(available) if free]
-        node = nodes[k]
-        steps = lattice.shape.step_list[node]
-        destinations = [(positions[node], False)] * N_ACTIONS
-        ends = {}  # the point each move but STAY ends at
-        for a in moves:
-            g = steps[a]
-            if g >= 0:
-                destinations[a] = (positions[g], g in on_target)
-            if a != _STAY:
-                ends[a] = points[g if g >= 0 else node]
-        yield_to = nb_ids if right_of_way == "all" or not mutual else [r for r in nb_ids if r not in mutual]
-        allowed = np.array(self._right_of_way(k, yield_to, nodes, sight, points, ends, available))
+        grid = _Grid.of(sight, box, nodes, len(obs.robots))
+        choice = self._allocate(obs.time, k, sight.neighbours[k], failed, box)
+        picture = _Picture(grid, choice, failed, sight.local, self._own_goals, *self._formation)
+        goal, verdict = picture.goal(k), picture.verdict(k)
+        board = picture.board_mates(verdict)
+        mate_goals = [picture.goal(r) for r in board]
+        state, mask, available, moves = _encoding(grid, verdict, goal, board, mate_goals, self.cfg.grid_size)
+        destinations, ends = _destinations(grid, moves)
+        yield_to = _yield_to(self.cfg.right_of_way, picture, verdict, board)
         return RobotPlan(
             conflict=verdict.conflict,
             origin=verdict.origin,
             state=state,
             mask=mask,
-            allowed=allowed,
+            allowed=self._right_of_way(grid, yield_to, sight, ends, available),
             destinations=destinations,
-            own=own,
+            own=grid.own,
             goal=goal,
-            board={r: (cells[r], g) for r, g in zip(board, mate_goals, strict=False)},
-            neighbours=nb_cells,
-            targets=[(cell[g], n) for g, n in zip(target_node, need, strict=False) if g >= 0],
+            board={r: (grid.cells[r], g) for r, g in zip(board, mate_goals, strict=False)},
+            neighbours=grid.neighbour_cells,
+            targets=[(grid.cell[g], n) for g, n in zip(grid.target_node, grid.need, strict=False) if g >= 0],
         )
+
+    def _allocate(self, time: float, k: int, neighbours: list[int], failed: list[bool], box: "_Box") -> dict[int, int]:
+        """Robot ``k``'s allocation (step 2): eq. 5-6 over itself, the ``neighbours`` it does
+        not presume ``failed`` and the live targets it remembers in the box, less what its
+        memory excludes; the target it gives each robot (noted in its memory)."""
+        mine, targets = box.span[k], box.ids[k]
+        if not targets:
+            return {}
+        mates = [k] + [r for r in neighbours if not failed[r]]
+        forbidden = box.excluded[mine][:, mates].T
+        forbidden[0] = box.barred[mine]
+        assigned = allocate(box.robot_dist[mates, mine], box.need[mine], forbidden)
+        choice = {r: targets[a] for r, a in zip(mates, assigned.tolist(), strict=False) if a >= 0}
+        self.beliefs.note_allocation(k, choice, time)
+        return choice
 
     def _right_of_way(
         self,
-        k: int,
-        nb_ids: list[int],
-        nodes: dict[int, int],
+        grid: "_Grid",
+        yield_to: list[int],
         sight: "_Sight",
-        points: list[list[float]],
         ends: dict[int, list[float]],
         available: list[bool],
-    ) -> list[bool]:
+    ) -> np.ndarray:
         """Per action (5): whether the move is ``available`` (the mask) and the right-of-way
-        rule allows it (see the module doc). Only the moves in ``ends`` (the mask's, less
-        STAY, with the point each ends at) are checked: STAY is always allowed.
-        ``points``: the node positions of this robot's (deformed) grid."""
+        rule, toward the neighbours in ``yield_to``, allows it (see the module doc). Only
+        the moves in ``ends`` (the mask's, less STAY, with the point each ends at in the
+        robot's deformed grid) are checked: STAY is always allowed."""
         allowed = list(available)
-        if nb_ids:
+        if yield_to:
             rank, step_list, robots, nodes_at = (
                 self._ranks,
                 sight.lattice.shape.step_list,
                 sight.robots,
                 sight.lattice.position_list,
             )
-            mine = rank[k]
+            mine, nodes, points = rank[grid.robot], grid.nodes, grid.points
             # higher priority: keep clear of every node it can step to
-            reach = {g for r in nb_ids if rank[r] < mine for g in step_list[nodes[r]][:_STAY] if g >= 0}
+            reach = {g for r in yield_to if rank[r] < mine for g in step_list[nodes[r]][:_STAY] if g >= 0}
             # the reachable nodes first: they are what most often holds a move back
-            avoid = [points[g] for g in reach] + [robots[r] for r in nb_ids] + [nodes_at[nodes[r]] for r in nb_ids]
+            avoid = [points[g] for g in reach] + [robots[r] for r in yield_to] + [nodes_at[nodes[r]] for r in yield_to]
             min_square = self.clearance**2
             for a, end in ends.items():
                 allowed[a] = _clear_of(end, avoid, min_square)
-        return allowed
+        return np.array(allowed)
 
     def _measure_agreement(self, plans: dict[int, RobotPlan | None]) -> None:
         """Add this tick's board pairs to the state-agreement counts."""
@@ -535,6 +466,212 @@ class _Box:
             mem.excluded((holder, targets), obs.time),
             barred,
         )
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """One robot's grid of one decision (step 1): the nodes of the robot (``robot``) and
+    of the neighbours it senses (``nodes``, ``cells``: the robot first), and the live
+    targets it remembers in the box (``targets``, with their remembered positions ``xy``
+    and ``need``) pulling their nearest free nodes onto themselves (``target_node``, -1:
+    none left; ``on_target``: the nodes pulled), which deforms the node positions
+    (``positions``, as rows; ``points``, as lists)."""
+
+    lattice: Lattice
+    robot: int
+    nodes: dict[int, int]
+    cells: dict[int, Node]
+    neighbours: list[int]
+    neighbour_cells: list[Node]
+    targets: list[int]
+    xy: np.ndarray
+    need: list[float]
+    target_node: list[int]
+    node_of_target: dict[int, int]
+    on_target: set[int]
+    positions: np.ndarray | list[np.ndarray]
+    points: list[list[float]]
+
+    @classmethod
+    def of(cls, sight: "_Sight", box: "_Box", nodes: dict[int, int], n_robots: int) -> "_Grid":
+        """The grid of the first robot of ``nodes`` (the team's nodes, by robot)."""
+        lattice, k = sight.lattice, next(iter(nodes))
+        mine, targets = box.span[k], box.ids[k]
+        if targets:
+            target_node, positions, points = _target_nodes(
+                lattice, nodes.values(), box.xy[mine], box.node_dist[mine], n_robots + box.targets[mine]
+            )
+        else:  # the lattice as it is
+            target_node, positions, points = [], sight.node_rows, lattice.position_list
+        cell = lattice.shape.cell_list
+        cells = {r: cell[g] for r, g in nodes.items()}
+        return cls(
+            lattice=lattice,
+            robot=k,
+            nodes=nodes,
+            cells=cells,
+            neighbours=list(nodes)[1:],
+            neighbour_cells=list(cells.values())[1:],
+            targets=targets,
+            xy=box.xy[mine],
+            need=box.need[mine].tolist(),
+            target_node=target_node,
+            node_of_target=dict(zip(targets, target_node, strict=False)),
+            on_target={g for g in target_node if g >= 0},
+            positions=positions,
+            points=points,
+        )
+
+    @property
+    def cell(self) -> list[Node]:
+        """The cell of each node, by node number."""
+        return self.lattice.shape.cell_list
+
+    @property
+    def own(self) -> Node:
+        """The robot's own cell."""
+        return self.cells[self.robot]
+
+    def exists(self, node: Node) -> bool:
+        """Whether the lattice has a node at cell ``node``."""
+        return node in self.lattice.shape.numbers
+
+    def nearest_cell(self, point: np.ndarray) -> Node:
+        """The cell of the (undeformed) node nearest the world ``point``."""
+        return self.cell[int(np.argmin(np.hypot(*(self.lattice.positions - point).T)))]
+
+    def target_cell(self, j: int) -> Node:
+        """The cell of the node target ``j`` pulled onto itself, else of its nearest node."""
+        g = self.node_of_target[j]
+        return self.cell[g] if g >= 0 else self.nearest_cell(self.xy[self.targets.index(j)])
+
+
+class _Picture:
+    """What one robot pictures of itself and the robots it senses at one decision, on
+    its grid: each robot's goal (step 3 and the module doc's last paragraph) and SI
+    verdict (step 4), each worked out when first asked for.
+
+    :param choice: the target its allocation gave each robot.
+    :param failed: whom it presumes failed (``failed[r]``).
+    :param local: whom each robot's local sensor covers (``local[r][q]``).
+    :param own_goals: with the "oracle" diagnostic, each mate's own goal (world points).
+    :param centre: the grid's centre cell coordinate, for the search rule.
+    :param spread: how many nodes apart the search rule first moves robots.
+    """
+
+    def __init__(
+        self,
+        grid: _Grid,
+        choice: dict[int, int],
+        failed: list[bool],
+        local: list[list[bool]],
+        own_goals: dict[int, np.ndarray],
+        centre: float,
+        spread: float,
+    ):
+        self.grid, self.choice, self.failed, self.local = grid, choice, failed, local
+        self.own_goals, self.centre, self.spread = own_goals, centre, spread
+        self._goals: dict[int, Node] = {}
+
+    def goal(self, r: int) -> Node:
+        """Robot ``r``'s goal cell: with the oracle, a mate's own goal in this grid; the
+        node of the target the allocation gave it; else the search rule's node (the grid
+        carries a searching robot; it keeps its place in the formation)."""
+        if r not in self._goals:
+            grid = self.grid
+            if r != grid.robot and r in self.own_goals:
+                self._goals[r] = grid.nearest_cell(self.own_goals[r])
+            elif r in self.choice:
+                self._goals[r] = grid.target_cell(self.choice[r])
+            else:
+                others = [c for q, c in grid.cells.items() if q != r]
+                self._goals[r] = formation_node(grid.cells[r], others, grid.exists, self.centre, self.spread)
+        return self._goals[r]
+
+    def verdict(self, r: int) -> Scenario:
+        """Robot ``r``'s SI verdict as this robot pictures it: ``r``'s goal, the other
+        targets' nodes, and as ``r``'s neighbours the robots this one senses that lie
+        within ``r``'s local range and that it does not presume failed."""
+        grid, target, local, failed = self.grid, self.choice.get(r), self.local[r], self.failed
+        cell, node_of = grid.cell, grid.node_of_target
+        others = [cell[node_of[j]] for j in grid.targets if j != target and node_of[j] >= 0]
+        seen = [grid.cells[q] for q in sorted(grid.cells) if q != r and local[q] and not failed[q]]
+        return identify(grid.cells[r], self.goal(r), others, seen, grid.exists)
+
+    def board_mates(self, verdict: Scenario) -> list[int]:
+        """The neighbours on this robot's conflict board (none when conflict-free), less
+        those it presumes failed."""
+        if not verdict.conflict:
+            return []
+        (ox, oy), cells = verdict.origin, self.grid.cells
+        return [
+            r
+            for r in self.grid.neighbours
+            if not self.failed[r] and ox <= cells[r][0] <= ox + 1 and oy <= cells[r][1] <= oy + 1
+        ]
+
+
+def _encoding(
+    grid: _Grid, verdict: Scenario, goal: Node, board: list[int], mate_goals: list[Node], size: int
+) -> tuple[np.ndarray, np.ndarray, list[bool], list[int]]:
+    """What the robot's policy reads (step 4): ``(state, mask, available, moves)``, the
+    mask also as a list and the moves it allows. On a conflict board, the 12-number state
+    of the robot and its ``board`` mates heading for ``mate_goals`` and the board's moves;
+    else the 2-number state and the grid's moves less the masked nodes and the neighbours'.
+    On its goal, with every mate on theirs, the game is over: STAY alone."""
+    own = grid.own
+    if verdict.conflict:
+        mate_cells = [grid.cells[r] for r in board]
+        state = _board_state((own, *mate_cells), (goal, *mate_goals), verdict.origin, (grid.robot, *board)).copy()
+        if goal == own and all(g == c for c, g in zip(mate_cells, mate_goals, strict=False)):
+            return (state, *_HOLD)
+        corner = own[0] - verdict.origin[0], own[1] - verdict.origin[1]
+        return (state, _BOARD_MASKS[corner].copy(), *_BOARD_MOVES[corner])
+    state = conflict_free_state(own, goal)
+    if goal == own:
+        return (state, *_HOLD)
+    mask = move_mask(own, size, size, verdict.blocked | set(grid.neighbour_cells) | grid.lattice.missing)
+    available = mask.tolist()
+    return state, mask, available, [a for a, free in enumerate(available) if free]
+
+
+def _destinations(grid: _Grid, moves: list[int]) -> tuple[list[tuple[np.ndarray, bool]], dict[int, list[float]]]:
+    """Where each action leads, ``(point, on_target)`` (the robot's node for a move not
+    in ``moves``), and the point each of ``moves`` but STAY ends at (for the right of
+    way)."""
+    node = grid.nodes[grid.robot]
+    steps = grid.lattice.shape.step_list[node]
+    destinations = [(grid.positions[node], False)] * N_ACTIONS
+    ends = {}
+    for a in moves:
+        g = steps[a]
+        if g >= 0:
+            destinations[a] = (grid.positions[g], g in grid.on_target)
+        if a != _STAY:
+            ends[a] = grid.points[g if g >= 0 else node]
+    return destinations, ends
+
+
+def _yield_to(right_of_way: str, picture: _Picture, verdict: Scenario, board: list[int]) -> list[int]:
+    """The neighbours the robot gives way to (step 5): all of them, less the ``board``
+    mates it leaves to the policy (none with ``"all"``; with ``"mutual"`` only those it
+    pictures on the same board)."""
+    neighbours = picture.grid.neighbours
+    if right_of_way == "all" or not board:
+        return neighbours
+    if right_of_way == "mutual":
+        board = [r for r in board if (v := picture.verdict(r)).conflict and v.origin == verdict.origin]
+    return [r for r in neighbours if r not in board] if board else neighbours
+
+
+def _goal_points(plans: dict[int, RobotPlan | None], views: dict[int, tuple["_Sight", "_Box"]]) -> dict[int, np.ndarray]:
+    """The world position of each planned robot's goal node in its own lattice."""
+    out = {}
+    for k, plan in plans.items():
+        if plan is not None:
+            lattice = views[k][0].lattice
+            out[k] = lattice.positions[lattice.shape.numbers[plan.goal]]
+    return out
 
 
 def _row_spans(rows: np.ndarray, n: int) -> list[slice]:
