@@ -6,8 +6,8 @@ import numpy as np
 
 from cadqn_sb3.baselines.coalition import IDLE, MEMBER, WAITING, CoalitionPlanner
 from cadqn_sb3.runtime import MissionConfig, Observation, PlannerSetup
-from cadqn_sb3.runtime.search import sweep_path
 from cadqn_sb3.runtime.sensors import TargetReadings
+from cadqn_sb3.runtime.sweep import sweep_path
 from cadqn_sb3.runtime.world import Visit
 
 V_MAX = 15.0

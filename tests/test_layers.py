@@ -68,6 +68,32 @@ MODULE_CYCLES_FOR_NOW: set[tuple[str, str]] = {
     # MissionConfig calls check_limits, which names MissionConfig in its annotations
     ("cadqn_sb3.runtime.limits", "cadqn_sb3.runtime.config"),
 }
+#: The runtime's world: the mission, what it simulates and records, and the planner
+#: interface. It imports none of :data:`DECISION`, so any planner can run in it.
+WORLD = {
+    f"cadqn_sb3.runtime.{name}"
+    for name in (
+        "config",
+        "hale",
+        "handover",
+        "limits",
+        "mission",
+        "pictures",
+        "planner",
+        "result",
+        "robots",
+        "safety",
+        "sensors",
+        "sweep",
+        "trace",
+        "world",
+    )
+}
+#: The runtime's CA-DQN decision modules: the planner and what only it uses.
+DECISION = {
+    f"cadqn_sb3.runtime.{name}"
+    for name in ("allocation", "cadqn_planner", "context_grid", "memory", "policies", "robot_plan", "scenario", "search")
+}
 #: Packages that run on a robot computer (numpy and scipy) and the libraries they never import.
 NUMPY_ONLY = {"core", "files", "safe_files", "portable", "runtime", "baselines", "planners"}
 LEARNING = {"torch", "stable_baselines3", "sb3_contrib", "rl_zoo3", "gymnasium", "pettingzoo", "tensorboard"}
@@ -181,6 +207,16 @@ def test_no_two_modules_of_a_package_import_each_other(graph, name):
     }
     found = cycle(inside)
     assert found is None, "modules import each other: " + " -> ".join(found)
+
+
+def test_every_runtime_module_is_the_world_or_a_decision_module(graph):
+    runtime = {m for m in graph if m.startswith("cadqn_sb3.runtime.")}
+    assert runtime == WORLD | DECISION and not WORLD & DECISION
+
+
+def test_the_world_imports_no_decision_module(graph):
+    wrong = sorted((a, b) for a in WORLD for b in graph[a] if b in DECISION)
+    assert not wrong, "the world imports a decision module: " + ", ".join(f"{a} -> {b}" for a, b in wrong)
 
 
 @pytest.mark.parametrize("name", sorted(NUMPY_ONLY))

@@ -19,12 +19,11 @@ from cadqn_sb3.cli.commands import SUMMARIES
 from cadqn_sb3.files import check_outputs, write_text
 from cadqn_sb3.planners import PLANNER_FACTORIES, USES_POLICIES, make_planner
 from cadqn_sb3.portable.shipped import aliases
-from cadqn_sb3.runtime.config import RIGHT_OF_WAY, MissionConfig
+from cadqn_sb3.runtime.config import RIGHT_OF_WAY, SEARCH_RULES, MissionConfig
 from cadqn_sb3.runtime.limits import MISSION_LIMITS
 from cadqn_sb3.runtime.mission import run_mission
 from cadqn_sb3.runtime.policies import load_policy_pair
 from cadqn_sb3.runtime.result import MissionResult
-from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
 
 _D = MissionConfig()

@@ -48,7 +48,7 @@ For each operational robot:
    only once the robot there has left the node (:mod:`~cadqn_sb3.runtime.handover`).
 
 A neighbour the robot presumes failed (it has watched it stand still for
-``FAIL_DETECT_TIME``, :mod:`~cadqn_sb3.runtime.memory`) is an obstacle: it holds its node,
+``FAIL_DETECT_TIME``, :mod:`~cadqn_sb3.runtime.sensors`) is an obstacle: it holds its node,
 but it is no robot to Algorithm 1 and never a board mate, so the right of way keeps every
 move off its node (a policy waiting for a failed mate to move would wait for ever).
 

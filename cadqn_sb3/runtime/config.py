@@ -8,7 +8,6 @@ import numpy as np
 from cadqn_sb3.runtime.limits import check_limits, check_magnitudes
 from cadqn_sb3.runtime.robots import MotionLimits
 from cadqn_sb3.runtime.safety import guard_distance
-from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.runtime.world import LAYOUTS
 
 #: Margin between the local sensor's range and twice the grid spacing, m: two robots
@@ -20,6 +19,9 @@ CLEARANCE_MARGIN = 1.5
 #: Room left between the grid and the swarm box's edge on each side, m: the grid moves
 #: within the box by the swarm's lead (:class:`~cadqn_sb3.runtime.search.SwarmLead`).
 LEAD_ROOM = 2.0
+#: How a CA-DQN robot searches (:mod:`~cadqn_sb3.runtime.search`): the coverage sweep, or
+#: the paper's spread from its neighbours.
+SEARCH_RULES = ("coverage", "spread")
 #: Whom a CA-DQN robot gives way to: every sensed neighbour, or those off its board.
 RIGHT_OF_WAY = ("off-board", "mutual", "all")
 

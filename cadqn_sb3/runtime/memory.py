@@ -9,11 +9,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cadqn_sb3.runtime.sensors import StillnessTracker, TargetReadings, pairwise_hypot
+from cadqn_sb3.runtime.sensors import FAIL_DETECT_TIME, StillnessTracker, TargetReadings, pairwise_hypot
 from cadqn_sb3.runtime.world import Visit
 
-#: Robots sensed standing still this long are presumed failed, s.
-FAIL_DETECT_TIME = 5.0
 #: Allowance for target position noise when judging that a robot is at a target, m.
 NOISE_ALLOWANCE = 0.5
 #: How long a robot leaves a target to a neighbour that does not take it, and how long

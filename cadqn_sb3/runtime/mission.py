@@ -29,13 +29,12 @@ import numpy as np
 from cadqn_sb3.runtime.config import MissionConfig
 from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime.handover import CATCH_UP, Handover
-from cadqn_sb3.runtime.memory import FAIL_DETECT_TIME
 from cadqn_sb3.runtime.planner import Commands, Observation, Planner, PlannerSetup
 from cadqn_sb3.runtime.result import MissionResult
 from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, fence, pi_velocity, turn
 from cadqn_sb3.runtime.safety import SafetyLayer, pair_offsets
-from cadqn_sb3.runtime.search import sweep_path
-from cadqn_sb3.runtime.sensors import StillnessTracker, sense_neighbours, sense_targets
+from cadqn_sb3.runtime.sensors import FAIL_DETECT_TIME, StillnessTracker, sense_neighbours, sense_targets
+from cadqn_sb3.runtime.sweep import sweep_path
 from cadqn_sb3.runtime.trace import TraceRecorder, containment
 from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
 

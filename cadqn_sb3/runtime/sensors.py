@@ -84,6 +84,11 @@ def sense_neighbours(robots: np.ndarray, r_local: float) -> tuple[np.ndarray, np
     return near, dist
 
 
+#: Robots sensed standing still this long are presumed failed, s (by the HALE, and by
+#: every CA-DQN robot of its neighbours).
+FAIL_DETECT_TIME = 5.0
+
+
 class StillnessTracker:
     """Infers failed robots from sensing alone: a robot that an observer has watched
     stand still (within ``tolerance`` m) for ``patience`` s is presumed failed by that

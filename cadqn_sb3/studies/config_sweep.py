@@ -22,10 +22,9 @@ from typing import Any
 import numpy as np
 
 from cadqn_sb3.planners import make_planner
-from cadqn_sb3.runtime.config import MissionConfig
+from cadqn_sb3.runtime.config import SEARCH_RULES, MissionConfig
 from cadqn_sb3.runtime.limits import MISSION_LIMITS
 from cadqn_sb3.runtime.mission import mission_sweep, run_mission
-from cadqn_sb3.runtime.search import SEARCH_RULES
 from cadqn_sb3.studies.study import setting_label
 
 #: The generator seed of the configurations (configuration ``i`` draws from ``(CONFIG_SEED, i)``).
