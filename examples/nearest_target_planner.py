@@ -18,6 +18,7 @@ from cadqn_sb3.runtime.policies import load_policy_pair
 class NearestTargetPlanner:
     """Each robot: the nearest live, unvisited target it reads, else its next sweep point."""
 
+    name = "nearest-target"  # what the mission's result records as its planner
     keeps_swarm_box = False  # robots fly free, not in a box around the HALE
 
     def __init__(self, speed: float = 8.0, reach: float = 5.0) -> None:

@@ -2,11 +2,14 @@
 the protocol; the CA-DQN grid rule gives two robots that sense each other the same board;
 the goal oracle (a diagnostic) gives board mates their own goals."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cadqn_sb3.planners import PLANNER_FACTORIES, make_planner
 from cadqn_sb3.runtime import CadqnPlanner, Commands, Mission, MissionConfig, Observation, Planner, PlannerSetup, run_mission
 from cadqn_sb3.runtime.context_grid import assign_nodes, build_lattice
 from cadqn_sb3.runtime.robot_plan import RobotPlan
@@ -53,6 +56,21 @@ def test_a_scripted_planner_drives_the_mission_through_the_protocol():
     # all three went to the point (no safety layer: they may overlap there)
     assert np.hypot(*(result.trace.robots[-1] - [25.0, 25.0]).T).max() < 1.0
     assert len(result.trace.t) == round(CFG.time_limit / CFG.dt) + 1
+
+
+@pytest.mark.parametrize("name", sorted(PLANNER_FACTORIES))
+def test_a_mission_records_the_planner_by_its_own_name(name):
+    planner = make_planner(name, greedy_pair())
+    assert planner.name == name
+    other = "coalition" if name == "cadqn" else "cadqn"
+    result = run_mission(replace(CFG, planner=other, time_limit=1.0), planner, seed=0)
+    assert result.config.planner == result.summary()["config"]["planner"] == name
+
+
+def test_a_planner_without_a_name_is_recorded_under_the_configs():
+    mission = Mission(replace(CFG, planner="scripted"), ScriptedPlanner([1.0, 1.0]))
+    assert mission.config.planner == "scripted"
+    assert Mission(CFG, ScriptedPlanner([1.0, 1.0])).config is CFG
 
 
 def test_stepping_before_reset_or_after_the_end_is_refused():

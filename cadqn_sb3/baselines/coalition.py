@@ -76,6 +76,7 @@ class Request:
 class CoalitionPlanner:
     """The coalition baseline as a mission planner (see the module doc)."""
 
+    name = "coalition"
     keeps_swarm_box = False
 
     def __init__(self) -> None:

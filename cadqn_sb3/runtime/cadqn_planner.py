@@ -129,6 +129,7 @@ class CadqnPlanner:
         on the mates' goals is worth (``benchmarks/goal_oracle.py``).
     """
 
+    name = "cadqn"
     keeps_swarm_box = True
 
     def __init__(self, policies: PolicyPair | None, mate_goals: str = "inferred"):

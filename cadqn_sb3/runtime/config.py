@@ -70,7 +70,8 @@ class MissionConfig:
     :param capacity: resource units of each type a robot carries (None: unlimited).
     :param fail: robots disabled mid-mission, as ``(robot index, time s)`` pairs.
     :param planner: decision layer's name, recorded with the results (the command layer
-        maps it to a planner; the runtime does not read it).
+        maps it to a planner; a mission run with a planner that names itself records the
+        planner's own name instead).
     :param right_of_way: whom a robot gives way to (:mod:`~cadqn_sb3.runtime.cadqn_planner`):
         ``off-board`` neighbours only (board mates are left to the conflict policy, the
         paper's mechanism; the default); ``mutual``: also board mates it does not picture

@@ -23,6 +23,7 @@ a robot turning onto its reference would otherwise swing out).
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -77,12 +78,14 @@ class Mission:
     decision is due, ``observe()`` builds the planner's observation, ``command()`` sets
     the robots' commands, ``advance()`` runs one control step (``step()`` is these four).
 
-    :param config: the mission's options.
+    :param config: the mission's options; a planner that names itself (``name``) is
+        recorded under its own name (``config`` is then replaced by a copy with it).
     :param planner: the decision layer (:class:`~cadqn_sb3.runtime.planner.Planner`).
     """
 
     def __init__(self, config: MissionConfig, planner: Planner):
-        self.config = config
+        name = getattr(planner, "name", config.planner)
+        self.config = config if name == config.planner else replace(config, planner=name)
         self.planner = planner
         self.every = max(1, round(float(config.decision_period / config.dt)))
         self.n_steps = math.ceil(config.time_limit / config.dt - 1e-9)

@@ -101,6 +101,10 @@ class Planner(Protocol):
     ``decisions``: robot-decisions made so far; ``messages``: messages broadcast (0 for a
     communication-free planner); ``keeps_swarm_box``: whether its robots stay in the
     swarm box around the HALE (the mission then bounds their reference points by it).
+
+    Optionally ``name``: the planner's own name (``"cadqn"``, ``"coalition"``), which the
+    mission records as its config's ``planner`` whatever the config says; a planner
+    without one is recorded under ``config.planner``.
     """
 
     decisions: int
