@@ -139,27 +139,24 @@ def run(
 ) -> tuple[list[tuple[str, str, float, int, int]], dict]:
     """Close-pair onsets of one mission as (class, phase, time, i, j), and its summary."""
     planner = CadqnPlanner(policies, mate_goals=mate_goals)
-    mission = Mission(cfg, planner)
-    mission.reset(seed)
     n = cfg.n_robots
-    close = np.zeros((n, n), dtype=bool)
-    onsets, snap = [], None
-    while not mission.done:
-        if mission.decision_due:
-            obs = mission.observe()
-            commands = planner.decide(obs)
-            mission.command(commands)
-            snap = snapshot(cfg, planner, obs, commands)
-        mission.advance()
-        pos, alive = mission.robots.position, mission.robots.alive
+    state = {"close": np.zeros((n, n), dtype=bool), "snap": None}
+    onsets = []
+
+    def decided(obs, commands):
+        state["snap"] = snapshot(cfg, planner, obs, commands)
+
+    def stepped(mission):
+        snap, pos, alive = state["snap"], mission.robots.position, mission.robots.alive
         d = np.hypot(*(pos[None] - pos[:, None]).transpose(2, 0, 1))
         now = (d < cfg.safety_distance) & alive[:, None] & alive[None, :]
         np.fill_diagonal(now, False)
-        for i, j in zip(*np.nonzero(np.triu(now & ~close)), strict=True):
+        for i, j in zip(*np.nonzero(np.triu(now & ~state["close"])), strict=True):
             phase = "target" if snap["busy"][i] or snap["busy"][j] else "search"
             onsets.append((classify(snap, int(i), int(j), mission.time), phase, mission.time, int(i), int(j)))
-        close = now
-    res = mission.result()
+        state["close"] = now
+
+    res = Mission(cfg, planner).run(seed, on_decision=decided, on_step=stepped)
     assert res.collisions == len(onsets), (res.collisions, len(onsets))
     return onsets, {"success": res.success, "time": res.time}
 

@@ -52,18 +52,16 @@ def one(args: tuple[str, int, int]) -> dict:
     planner_name, safety = VARIANTS[variant]
     cfg = replace(BASE, n_robots=n, planner=planner_name, safety=safety)
     planner = make_planner(planner_name, load_policy_pair() if planner_name in USES_POLICIES else None)
-    mission = Mission(cfg, planner)
-    mission.reset(seed)
-    speeds, search = [], True
-    while not mission.done:
-        if mission.decision_due:
-            obs = mission.observe()
-            mission.command(planner.decide(obs))
-            search = planner_name == "cadqn" and searching(planner, cfg, obs.hale)
-        mission.advance()
-        if search:
+    speeds, state = [], {"search": True}
+
+    def decided(obs, commands):
+        state["search"] = planner_name == "cadqn" and searching(planner, cfg, obs.hale)
+
+    def stepped(mission):
+        if state["search"]:
             speeds.append(float(np.hypot(*mission.hale.velocity)))
-    s = mission.result().summary()
+
+    s = Mission(cfg, planner).run(seed, on_decision=decided, on_step=stepped).summary()
     return {
         "success": s["success"],
         "time": s["simulated_time_s"],

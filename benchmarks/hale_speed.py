@@ -24,20 +24,19 @@ def measure(cfg: MissionConfig, seeds: int, policies) -> dict:
     search, busy, lead = [], [], []
     for seed in range(seeds):
         planner = make_planner("cadqn", policies)
-        mission = Mission(cfg, planner)
-        mission.reset(seed)
-        searching = True
-        while not mission.done:
-            if mission.decision_due:
-                obs = mission.observe()
-                mission.command(planner.decide(obs))
-                mem = planner.beliefs
-                inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
-                searching = not bool((mem.known & (mem.need > 0) & inside).any())
-            mission.advance()
-            (search if searching else busy).append(float(np.hypot(*mission.hale.velocity)))
-            if searching:
+        state = {"searching": True}
+
+        def decided(obs, commands, planner=planner, state=state):
+            mem = planner.beliefs
+            inside = np.all(np.abs(mem.position - obs.hale) <= cfg.swarm_radius, axis=2)
+            state["searching"] = not bool((mem.known & (mem.need > 0) & inside).any())
+
+        def stepped(mission, state=state):
+            (search if state["searching"] else busy).append(float(np.hypot(*mission.hale.velocity)))
+            if state["searching"]:
                 lead.append(float(np.hypot(*(mission.robots.position.mean(axis=0) - mission.hale.position))))
+
+        Mission(cfg, planner).run(seed, on_decision=decided, on_step=stepped)
     return {
         "search_share": len(search) / (len(search) + len(busy)),
         "search_speed": np.mean(search),

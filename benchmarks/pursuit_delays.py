@@ -38,22 +38,19 @@ def one(args: tuple[str, int, int]) -> dict:
     planner, n, seed = args
     cfg = replace(BASE, n_robots=n, planner=planner)
     mission = Mission(cfg, make_planner(planner, load_policy_pair() if planner in USES_POLICIES else None))
-    mission.reset(seed)
     seen = np.full(cfg.n_targets, np.nan)
     in_box = np.full(cfg.n_targets, np.nan)
     box_empty: list[float] = []
-    while not mission.done:
-        if mission.decision_due:
-            obs = mission.observe()
-            mission.command(mission.planner.decide(obs))
-            seen[np.isnan(seen) & obs.readings.seen.any(axis=0)] = obs.time
-            if planner in USES_POLICIES:
-                inside = (np.abs(mission.targets.positions - obs.hale) <= cfg.swarm_radius).all(axis=1)
-                in_box[np.isnan(in_box) & inside] = obs.time
-                if not np.count_nonzero(inside & mission.targets.live):
-                    box_empty.append(obs.time)
-        mission.advance()
-    result = mission.result()
+
+    def decided(obs, commands):
+        seen[np.isnan(seen) & obs.readings.seen.any(axis=0)] = obs.time
+        if planner in USES_POLICIES:
+            inside = (np.abs(mission.targets.positions - obs.hale) <= cfg.swarm_radius).all(axis=1)
+            in_box[np.isnan(in_box) & inside] = obs.time
+            if not np.count_nonzero(inside & mission.targets.live):
+                box_empty.append(obs.time)
+
+    result = mission.run(seed, on_decision=decided)
     # decisions after the last first sighting at which no live target lay inside the box
     idle = cfg.decision_period * np.count_nonzero(np.array(box_empty) >= np.nanmax(seen))
     return {

@@ -103,10 +103,7 @@ class TwoRobots:
 def test_in_a_mission_the_held_robot_keeps_off_the_one_it_waits_for(wait):
     cfg = MissionConfig(n_robots=2, n_targets=1, area=(60.0, 60.0), time_limit=8.0, safety=False, planner="two-robots")
     mission = Mission(cfg, TwoRobots(wait, hold=4.0))
-    mission.reset(seed=0)
-    while not mission.done:
-        mission.step()
-    result = mission.result()
+    result = mission.run(seed=0)
     gaps = np.hypot(*(result.trace.robots[:, 0] - result.trace.robots[:, 1]).T)
     if wait:
         assert result.collisions == 0 and gaps.min() > 2.0 and result.handover_holds > 0

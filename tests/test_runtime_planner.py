@@ -44,11 +44,7 @@ class ScriptedPlanner:
 def test_a_scripted_planner_drives_the_mission_through_the_protocol():
     planner = ScriptedPlanner([25.0, 25.0])
     assert isinstance(planner, Planner)
-    mission = Mission(CFG, planner)
-    mission.reset(seed=0)
-    while not mission.done:
-        mission.step()
-    result = mission.result()
+    result = Mission(CFG, planner).run(seed=0)
     ticks = round(CFG.time_limit / CFG.decision_period)
     assert len(planner.seen) == ticks and planner.seen[1].time == pytest.approx(CFG.decision_period)
     assert planner.setup.starts.shape == (3, 2) and planner.setup.config is CFG
@@ -73,13 +69,25 @@ def test_a_planner_without_a_name_is_recorded_under_the_configs():
     assert Mission(CFG, ScriptedPlanner([1.0, 1.0])).config is CFG
 
 
+def test_run_calls_its_hooks_after_every_decision_and_every_step():
+    decided, stepped = [], []
+    result = Mission(CFG, ScriptedPlanner([25.0, 25.0])).run(
+        seed=0,
+        on_decision=lambda obs, commands: decided.append((obs.time, commands)),
+        on_step=lambda m: stepped.append(m.time),
+    )
+    ticks, steps = round(CFG.time_limit / CFG.decision_period), round(CFG.time_limit / CFG.dt)
+    assert [t for t, _ in decided] == pytest.approx(np.arange(ticks) * CFG.decision_period)
+    assert all(np.array_equal(c.goal, np.full((3, 2), 25.0)) for _, c in decided)
+    assert stepped == pytest.approx(np.arange(1, steps + 1) * CFG.dt)
+    assert result.summary() == run_mission(CFG, ScriptedPlanner([25.0, 25.0]), seed=0).summary()
+
+
 def test_stepping_before_reset_or_after_the_end_is_refused():
     mission = Mission(CFG, ScriptedPlanner([1.0, 1.0]))
     with pytest.raises(RuntimeError, match="reset"):
         mission.step()
-    mission.reset(seed=1)
-    while not mission.done:
-        mission.step()
+    mission.run(seed=1)
     with pytest.raises(RuntimeError, match="mission is over"):
         mission.step()
 
@@ -95,11 +103,7 @@ def test_a_planner_that_keeps_the_box_never_leads_a_robot_out_of_it():
     """A planner asking for a point far outside the box: the references stay in it."""
     planner = ScriptedPlanner([49.0, 49.0])
     planner.keeps_swarm_box = True
-    mission = Mission(CFG, planner)
-    mission.reset(seed=3)
-    while not mission.done:
-        mission.step()
-    assert mission.result().containment["box_violations"] == 0
+    assert Mission(CFG, planner).run(seed=3).containment["box_violations"] == 0
 
 
 @settings(max_examples=60, deadline=None)
@@ -146,11 +150,7 @@ def test_no_command_takes_a_robot_out_of_its_box_or_the_area(seed, n, safety):
     """Whatever a box-keeping planner commands, every robot stays inside the box (1 m
     tolerance) and the area at every 0.1 s step, checked from the trace."""
     cfg = MissionConfig(n_robots=n, n_targets=2, mrt_share=0.0, area=(50.0, 40.0), time_limit=15.0, safety=safety)
-    mission = Mission(cfg, RandomGoals(seed))
-    mission.reset(seed=seed)
-    while not mission.done:
-        mission.step()
-    check = mission.result().containment
+    check = Mission(cfg, RandomGoals(seed)).run(seed=seed).containment
     assert check["box_violations"] == 0 and check["area_violations"] == 0
 
 

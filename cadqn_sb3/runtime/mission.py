@@ -1,5 +1,6 @@
 """One swarm mission as a steppable simulation: :class:`Mission` (``reset(seed)`` /
-``step()`` at ``dt``) and :func:`run_mission`, which runs one to the end.
+``step()`` at ``dt``, or ``run(seed)`` to the end, with hooks) and :func:`run_mission`,
+which runs one to the end.
 
 At every control step ``dt`` the mission moves the robots toward their reference points
 (the planner's commands), runs the optional safety layer, the HALE and target capture,
@@ -23,6 +24,7 @@ a robot turning onto its reference would otherwise swing out).
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -72,7 +74,8 @@ def mission_sweep(cfg: MissionConfig) -> np.ndarray:
 
 
 class Mission:
-    """A steppable mission: ``reset(seed)``, then ``step()`` until ``done``; ``result()``.
+    """A steppable mission: ``reset(seed)``, then ``step()`` until ``done``; ``result()``
+    (``run(seed)`` does all three).
 
     Between decisions a caller may also drive it itself: ``decision_due`` says when a
     decision is due, ``observe()`` builds the planner's observation, ``command()`` sets
@@ -163,8 +166,31 @@ class Mission:
         """One control step of ``dt``, deciding first when the decision clock says so."""
         self._check_running()
         if self.decision_due:
-            self.command(self.planner.decide(self.observe()))
+            self._decide()
         self.advance()
+
+    def run(
+        self,
+        seed: int = 0,
+        on_decision: Callable[[Observation, Commands], None] | None = None,
+        on_step: Callable[["Mission"], None] | None = None,
+    ) -> MissionResult:
+        """``reset(seed)``, then ``step()`` until ``done``; the result.
+
+        :param on_decision: called with the observation and the planner's commands after
+            each decision (once the robots have them, before the control step).
+        :param on_step: called with the mission after each control step (``advance()``).
+        """
+        self.reset(seed)
+        while not self.done:
+            if self.decision_due:
+                obs, commands = self._decide()
+                if on_decision is not None:
+                    on_decision(obs, commands)
+            self.advance()
+            if on_step is not None:
+                on_step(self)
+        return self.result()
 
     # -- the decision interface ------------------------------------------------------
 
@@ -243,6 +269,13 @@ class Mission:
             self.completion = self.time
 
     # -- internals -------------------------------------------------------------------
+
+    def _decide(self) -> tuple[Observation, Commands]:
+        """Observe, ask the planner, command the robots."""
+        obs = self.observe()
+        commands = self.planner.decide(obs)
+        self.command(commands)
+        return obs, commands
 
     def _check_running(self) -> None:
         if not self._started:
@@ -376,8 +409,4 @@ class Mission:
 
 def run_mission(config: MissionConfig, planner: Planner, seed: int = 0) -> MissionResult:
     """Simulate one mission with ``planner`` and the mission ``seed`` to its end."""
-    mission = Mission(config, planner)
-    mission.reset(seed)
-    while not mission.done:
-        mission.step()
-    return mission.result()
+    return Mission(config, planner).run(seed)
