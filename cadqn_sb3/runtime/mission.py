@@ -1,5 +1,6 @@
 """One swarm mission as a steppable simulation: :class:`Mission` (``reset(seed)`` /
-``step()`` at ``dt``) and :func:`run_mission`, which runs one to the end.
+``step()`` at ``dt``, or ``run(seed)`` to the end, with hooks) and :func:`run_mission`,
+which runs one to the end.
 
 At every control step ``dt`` the mission moves the robots toward their reference points
 (the planner's commands), runs the optional safety layer, the HALE and target capture,
@@ -23,19 +24,20 @@ a robot turning onto its reference would otherwise swing out).
 """
 
 import math
+from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
 from cadqn_sb3.runtime.config import MissionConfig
 from cadqn_sb3.runtime.hale import Hale
 from cadqn_sb3.runtime.handover import CATCH_UP, Handover
-from cadqn_sb3.runtime.memory import FAIL_DETECT_TIME
 from cadqn_sb3.runtime.planner import Commands, Observation, Planner, PlannerSetup
 from cadqn_sb3.runtime.result import MissionResult
 from cadqn_sb3.runtime.robots import RobotStates, advance, command_heading, drive_speed, fence, pi_velocity, turn
 from cadqn_sb3.runtime.safety import SafetyLayer, pair_offsets
-from cadqn_sb3.runtime.search import sweep_path
-from cadqn_sb3.runtime.sensors import StillnessTracker, sense_neighbours, sense_targets
+from cadqn_sb3.runtime.sensors import FAIL_DETECT_TIME, StillnessTracker, sense_neighbours, sense_targets
+from cadqn_sb3.runtime.sweep import sweep_path
 from cadqn_sb3.runtime.trace import TraceRecorder, containment
 from cadqn_sb3.runtime.world import Targets, start_positions, target_layout
 
@@ -72,18 +74,21 @@ def mission_sweep(cfg: MissionConfig) -> np.ndarray:
 
 
 class Mission:
-    """A steppable mission: ``reset(seed)``, then ``step()`` until ``done``; ``result()``.
+    """A steppable mission: ``reset(seed)``, then ``step()`` until ``done``; ``result()``
+    (``run(seed)`` does all three).
 
     Between decisions a caller may also drive it itself: ``decision_due`` says when a
     decision is due, ``observe()`` builds the planner's observation, ``command()`` sets
     the robots' commands, ``advance()`` runs one control step (``step()`` is these four).
 
-    :param config: the mission's options.
+    :param config: the mission's options; a planner that names itself (``name``) is
+        recorded under its own name (``config`` is then replaced by a copy with it).
     :param planner: the decision layer (:class:`~cadqn_sb3.runtime.planner.Planner`).
     """
 
     def __init__(self, config: MissionConfig, planner: Planner):
-        self.config = config
+        name = getattr(planner, "name", config.planner)
+        self.config = config if name == config.planner else replace(config, planner=name)
         self.planner = planner
         self.every = max(1, round(float(config.decision_period / config.dt)))
         self.n_steps = math.ceil(config.time_limit / config.dt - 1e-9)
@@ -161,8 +166,31 @@ class Mission:
         """One control step of ``dt``, deciding first when the decision clock says so."""
         self._check_running()
         if self.decision_due:
-            self.command(self.planner.decide(self.observe()))
+            self._decide()
         self.advance()
+
+    def run(
+        self,
+        seed: int = 0,
+        on_decision: Callable[[Observation, Commands], None] | None = None,
+        on_step: Callable[["Mission"], None] | None = None,
+    ) -> MissionResult:
+        """``reset(seed)``, then ``step()`` until ``done``; the result.
+
+        :param on_decision: called with the observation and the planner's commands after
+            each decision (once the robots have them, before the control step).
+        :param on_step: called with the mission after each control step (``advance()``).
+        """
+        self.reset(seed)
+        while not self.done:
+            if self.decision_due:
+                obs, commands = self._decide()
+                if on_decision is not None:
+                    on_decision(obs, commands)
+            self.advance()
+            if on_step is not None:
+                on_step(self)
+        return self.result()
 
     # -- the decision interface ------------------------------------------------------
 
@@ -241,6 +269,13 @@ class Mission:
             self.completion = self.time
 
     # -- internals -------------------------------------------------------------------
+
+    def _decide(self) -> tuple[Observation, Commands]:
+        """Observe, ask the planner, command the robots."""
+        obs = self.observe()
+        commands = self.planner.decide(obs)
+        self.command(commands)
+        return obs, commands
 
     def _check_running(self) -> None:
         if not self._started:
@@ -374,8 +409,4 @@ class Mission:
 
 def run_mission(config: MissionConfig, planner: Planner, seed: int = 0) -> MissionResult:
     """Simulate one mission with ``planner`` and the mission ``seed`` to its end."""
-    mission = Mission(config, planner)
-    mission.reset(seed)
-    while not mission.done:
-        mission.step()
-    return mission.result()
+    return Mission(config, planner).run(seed)
