@@ -32,6 +32,9 @@ def test_a_draw_the_runtime_refuses_is_a_row_that_says_why():
     refused = next(i for i in range(100) if random_config(i)["mrt_need"] > random_config(i)["n_robots"])
     row = STUDY.run({"config": refused, "variant": "cadqn-on"}, 0, None)
     assert row["success"] is None and "mrt_need must be <= n_robots" in row["refused"]
+    accepted = next(i for i in range(100) if random_config(i)["mrt_need"] <= random_config(i)["n_robots"])
+    ran = STUDY.run({"config": accepted, "variant": "coalition-on"}, 0, None)
+    assert list(row) == list(ran)  # the study's table has one set of columns
     with pytest.raises(ValueError):
         MissionConfig(**random_config(refused))
 

@@ -110,6 +110,8 @@ class ConfigSweep:
                 "success": None,
                 "completion_time_s": None,
                 "close_pairs": None,
+                "targets_neutralised": None,
+                "n_targets": values["n_targets"],
                 "time_limit_s": values["time_limit"],
             }
         result = run_mission(cfg, make_planner(planner, resources if planner == "cadqn" else None), seed)
@@ -127,8 +129,8 @@ class ConfigSweep:
 
     def summarise(self, settings: list[dict[str, Any]], rows: list[dict[str, str]]) -> list[dict[str, Any]]:
         """Per variant: configurations run, refused, % completed of the accepted ones (all,
-        and by search rule), the time ratio to the coalition (layer on) where both completed (median, max, share
-        above 3x), and close pairs per mission."""
+        and by search rule), the time ratio to the coalition (layer on) where both
+        completed (median, max, share above 3x), and close pairs per mission."""
         by = {(int(r["config"]), r["variant"]): r for r in rows}
         configs = sorted({int(r["config"]) for r in rows})
         out = []
