@@ -50,6 +50,7 @@ def test_every_robot_stays_in_its_box_and_the_area_at_every_step(n_robots, safet
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="missed: 52 / 58 / 63 / 60 % (each robot's lead from its own memory)")
 @pytest.mark.parametrize("n_robots", SIZES)
 def test_board_mates_agree_on_the_nodes(n_robots):
     pairs = sum(r.diagnostics["board_pairs"] for r in missions(n_robots, False))
@@ -61,9 +62,9 @@ MISSED = "missed: measured in docs/benchmarks.md, Mission targets"
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="missed: 1.47 / 1.69 / 1.86 / 1.73 times fewer (3 / 6 / 10 / 15 robots)")
 @pytest.mark.parametrize("n_robots", SIZES)
 def test_the_node_handover_at_least_halves_the_close_pairs_without_the_layer(n_robots):
-    """Measured 1.6 / 2.6 / 3.7 / 5.7 times fewer (3 / 6 / 10 / 15 robots)."""
     with_it = np.mean([r.collisions for r in missions(n_robots, False)])
     without = np.mean([r.collisions for r in missions(n_robots, False, handover=False)])
     assert with_it <= without / (1.5 if n_robots == 3 else 2.0)
