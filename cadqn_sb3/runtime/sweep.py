@@ -1,5 +1,5 @@
 """The search sweep's geometry: the closed boustrophedon route over the area that every
-robot knows in advance (the mission's sweep, :func:`~cadqn_sb3.runtime.mission.mission_sweep`,
+robot knows in advance (the mission's sweep, ``mission.mission_sweep``,
 which the CA-DQN search and the coalition baseline both follow).
 """
 

@@ -272,10 +272,10 @@ def save_trace(trace: Trace, path: str | Path) -> Path:
 def load_trace(path: str | Path) -> Trace:
     """Read a trace written by :func:`save_trace`. Nothing is unpickled and nothing
     unbounded is read (:func:`~cadqn_sb3.safe_files.read_npz`: a regular file, at most
-    :data:`MAX_TRACE_BYTES` of arrays as the archive declares them, checked before
+    ``MAX_TRACE_BYTES`` of arrays as the archive declares them, checked before
     reading); ``ValueError`` naming the problem if the file is not a trace: not an
     ``.npz``, missing or extra keys, an object array, a wrong shape or dtype, more than
-    :data:`MAX_TRACE_ROBOTS` robots, a non-finite position or heading."""
+    ``MAX_TRACE_ROBOTS`` robots, a non-finite position or heading."""
     path = Path(path)
     if not os.path.lexists(path):
         raise FileNotFoundError(f"{path}: no such trace file")
@@ -298,7 +298,7 @@ def load_trace(path: str | Path) -> Trace:
 
 
 def _check_values(trace: Trace) -> None:
-    """Refuse (``ValueError``) a trace with more robots than :data:`MAX_TRACE_ROBOTS` or
+    """Refuse (``ValueError``) a trace with more robots than ``MAX_TRACE_ROBOTS`` or
     a non-finite position or heading: what the containment figures cannot check."""
     if trace.n_robots > MAX_TRACE_ROBOTS:
         raise ValueError(

@@ -10,7 +10,7 @@ on where it ran). Ray is an optional dependency (``pip install 'cadqn-sb3[cluste
 
 Bounded waits: before Ray is asked to connect to a ``HOST:PORT`` address, a TCP connection
 and then a gRPC channel (what Ray's head and its client server speak) must come up within
-:data:`CONNECT_TIMEOUT_S` seconds each, so an address where no cluster listens (or
+``CONNECT_TIMEOUT_S`` seconds each, so an address where no cluster listens (or
 something else does) fails in one line instead of Ray's minutes of retries.
 
 Workers end with the study: the pool's actors belong to the study's Ray job, which Ray

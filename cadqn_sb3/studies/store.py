@@ -1,14 +1,14 @@
 """The study store: every finished run's row in one SQLite file, ``<out>/<study>.db``
-(the standard library's :mod:`sqlite3`), each written in its own transaction, so an
+(the standard library's ``sqlite3``), each written in its own transaction, so an
 interrupted study (Ctrl-C, ``kill -9``, a power cut) keeps every row it finished and never
 half of one. The CSV table, the summary and the figure are exported from it.
 
 A row is stored as the JSON text of its values (the same text in every process) beside the
 SHA-256 of that text. A row whose stored text was changed afterwards (a value edited, text
-put in a number's place) no longer matches its checksum: :meth:`StudyStore.rows` reports
+put in a number's place) no longer matches its checksum: ``StudyStore.rows`` reports
 it by setting and run, deletes it, and the runner runs it again; it is never kept.
 
-Schema (``PRAGMA user_version`` = :data:`SCHEMA_VERSION`)::
+Schema (``PRAGMA user_version`` = ``SCHEMA_VERSION``)::
 
     meta(key TEXT PRIMARY KEY, value TEXT)        -- 'study': the study's name
     runs(setting TEXT, run INTEGER, row TEXT, sha256 TEXT, PRIMARY KEY (setting, run))
