@@ -25,11 +25,11 @@ demo: $(STAMP)
 
 # the fast default suite, with the reason of every skip
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q -rs $(PYTEST_ARGS)
+	$(PY) -m pytest -n 2 --dist loadgroup -q -rs $(PYTEST_ARGS)
 
 # the rest: rl-zoo training, fine-tuning, Ray, wheel builds, full-size studies
 test-slow: $(STAMP)
-	$(PY) -m pytest -n 2 -q -rs -m slow $(PYTEST_ARGS)
+	$(PY) -m pytest -n 2 --dist loadgroup -q -rs -m slow $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINT_PATHS)

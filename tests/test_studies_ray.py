@@ -16,6 +16,11 @@ from cadqn_sb3.studies.runner import run_study
 from doubles import TESTS, study_command
 from factories import LOADER, RUNS, TINY
 
+#: One xdist worker runs every test of this file (``--dist loadgroup``, as ``make test``
+#: and ``make test-slow`` run): ``ray.init`` without an address joins a local Ray that
+#: another test started, and one test here SIGKILLs its study's driver and Ray.
+pytestmark = pytest.mark.xdist_group("ray")
+
 
 @pytest.fixture(scope="module", autouse=True)
 def tests_importable_by_ray_workers():
